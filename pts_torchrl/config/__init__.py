@@ -1,1 +1,35 @@
-"""config."""
+"""Experiment configuration: typed frozen dataclasses (``schema``) loaded from YAML (``loader``)."""
+from __future__ import annotations
+
+from pts_torchrl.config.loader import (
+    ConfigError,
+    available_profiles,
+    config_to_dict,
+    dump_config,
+    load_config,
+    parse_float,
+)
+from pts_torchrl.config.schema import (
+    MAPPING_ENVS,
+    METHODS,
+    OBSERVATION_DIMS,
+    EngineConfig,
+    EnvConfig,
+    ExperimentConfig,
+    FeaturesConfig,
+    LearnerConfig,
+    MarioLevelConfig,
+    Method,
+    PPRConfig,
+    PTSConfig,
+    ShapingConfig,
+    TaskConfig,
+    TransferConfig,
+)
+
+__all__ = [
+    "MAPPING_ENVS", "METHODS", "OBSERVATION_DIMS", "ConfigError", "EngineConfig", "EnvConfig",
+    "ExperimentConfig", "FeaturesConfig", "LearnerConfig", "MarioLevelConfig", "Method", "PPRConfig",
+    "PTSConfig", "ShapingConfig", "TaskConfig", "TransferConfig", "available_profiles",
+    "config_to_dict", "dump_config", "load_config", "parse_float",
+]

@@ -1,0 +1,255 @@
+"""Typed, frozen dataclasses for one experiment family (SPEC sections 3 and 4).
+
+The YAML files in ``configs/`` mirror these classes key for key; ``pts_torchrl.config.loader``
+builds them and checks every value. Field metadata carries the allowed range of a number
+(``_range``), which the loader enforces with the dotted key in its message.
+
+Units: step sizes (``alpha``, ``beta``) are per active feature, i.e. already divided by the
+number of tilings (``0.1/14``); ``initial_value`` is a Q value, a consumer sets each weight to
+``initial_value / features.n_active``.
+
+Example:
+    >>> from pts_torchrl.config import load_config
+    >>> cfg = load_config("configs/mountain_car.yaml")
+    >>> cfg.source.learner.kind, cfg.target_learner("ppr").initial_value
+    ('q_lambda', -250.0)
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+Engine = Literal["fused", "torch"]
+Dtype = Literal["float32", "float64"]
+EnvName = Literal["mountain_car_2d", "mountain_car_3d", "cart_pole", "mario"]
+StartKind = Literal["fixed", "uniform"]
+FeatureKind = Literal["tile_coding", "tabular"]
+OffsetKind = Literal["uniform", "asymmetric"]
+LearnerKind = Literal["q_lambda", "sarsa_lambda"]
+ShapingKind = Literal["none", "cart_pole_angle"]
+Method = Literal["base", "ppr", "pts", "pts+ppr"]
+MappingName = Literal["mountain_car_3d_to_2d", "identity", "mario_drop_enemies"]
+
+METHODS: tuple[Method, ...] = ("base", "ppr", "pts", "pts+ppr")
+"""Every transfer method, in the paper's (and the figures') order."""
+
+OBSERVATION_DIMS: dict[str, int] = {"mountain_car_2d": 2, "mountain_car_3d": 4, "cart_pole": 4, "mario": 1}
+"""Length of each environment's observation (Mario: one tabular state index)."""
+
+MAPPING_ENVS: dict[str, tuple[str, str] | None] = {
+    "mountain_car_3d_to_2d": ("mountain_car_2d", "mountain_car_3d"),
+    "mario_drop_enemies": ("mario", "mario"),
+    "identity": None,  # any pair of envs with the same name
+}
+"""(source env, target env) each mapping connects."""
+
+
+def _range(lo: float | None = None, hi: float | None = None, *, lo_open: bool = False,
+           hi_open: bool = False) -> dict[str, Any]:
+    """Field metadata: the value must lie in the interval (open ends where asked)."""
+    return {"range": (lo, hi, lo_open, hi_open)}
+
+
+def _field(default: Any = dataclasses.MISSING, **range_kwargs: Any) -> Any:
+    return field(default=default, metadata=_range(**range_kwargs))
+
+
+@dataclass(frozen=True, kw_only=True)
+class EngineConfig:
+    """How the trials are run (architecture.md, "Seeds" and the fused path).
+
+    Attributes:
+        backend: ``fused`` (numba kernels) or ``torch`` (TensorDict modules); both give equal results.
+        chunk_steps: ``T``, steps of uniform draws generated per chunk ``torch.rand((T, B, 2, K))``.
+        dtype: floating type of weights and traces.
+        device: ``cpu``, ``cuda`` or ``cuda:N`` (the fused backend runs on the CPU).
+    """
+
+    backend: Engine = "fused"
+    chunk_steps: int = _field(1024, lo=1)
+    dtype: Dtype = "float64"
+    device: str = "cpu"
+
+
+@dataclass(frozen=True, kw_only=True)
+class MarioLevelConfig:
+    """Mario level generation (SPEC 2, Mario): seed, difficulty, length in tiles, enemies, gaps."""
+
+    seed: int = _field(lo=0)
+    difficulty: int = _field(lo=0)
+    length: int = _field(lo=16)
+    enemies: bool
+    gaps: bool = False
+
+
+@dataclass(frozen=True, kw_only=True)
+class EnvConfig:
+    """One task's environment (SPEC 2).
+
+    Attributes:
+        name: which environment.
+        max_episode_steps: the episode cap, a truncation (Mario: 3000 ticks, a time-out).
+        start: ``fixed`` (SPEC default start) or ``uniform`` (the SPEC's random-start option;
+            Mountain Car only).
+        pole_mass: Cart Pole only: 0.1 standard, 1.0 Heavy Cart Pole.
+        level: Mario only: the level options.
+    """
+
+    name: EnvName
+    max_episode_steps: int = _field(lo=1)
+    start: StartKind = "fixed"
+    pole_mass: float | None = _field(None, lo=0.0, lo_open=True)
+    level: MarioLevelConfig | None = None
+
+
+@dataclass(frozen=True, kw_only=True)
+class FeaturesConfig:
+    """State features (SPEC 3 and architecture.md, "Tile coding").
+
+    Attributes:
+        kind: ``tile_coding`` (Mountain Car, Cart Pole) or ``tabular`` (Mario).
+        n_tilings: tilings (tile coding; 1 for tabular).
+        tiles_per_dim: intervals per dimension of one tiling's range (each grid has one more).
+        ranges: ``[lo, hi]`` per observation dimension, in the env's units and order
+            (Cart Pole angle in radians); inputs outside are clipped.
+        offsets: ``uniform`` (tiling k offset by k/n_tilings of a tile) or ``asymmetric``.
+        n_states: tabular only: number of states (Mario 7072).
+    """
+
+    kind: FeatureKind
+    n_tilings: int = _field(1, lo=1)
+    tiles_per_dim: int = _field(10, lo=1)
+    ranges: tuple[tuple[float, float], ...] = ()
+    offsets: OffsetKind = "uniform"
+    n_states: int | None = _field(None, lo=1)
+
+    @property
+    def n_active(self) -> int:
+        """Active features per state: ``n_tilings`` for tile coding, 1 for tabular."""
+        return self.n_tilings if self.kind == "tile_coding" else 1
+
+
+@dataclass(frozen=True, kw_only=True)
+class LearnerConfig:
+    """Q(lambda) / SARSA(lambda) with replacing traces and epsilon-greedy (SPEC 1 and 3).
+
+    Attributes:
+        kind: ``q_lambda`` (Watkins) or ``sarsa_lambda``.
+        alpha: step size per active feature (``0.1/14`` = alpha 0.1 over 14 tilings).
+        gamma: discount, in (0, 1].
+        epsilon: exploration probability, in [0, 1].
+        lmbda: trace decay lambda, in [0, 1] (TorchRL's spelling; ``lambda`` is a Python keyword).
+        initial_value: initial Q value (weights start at ``initial_value / n_active``).
+        trace_threshold: traces below this are dropped.
+    """
+
+    kind: LearnerKind
+    alpha: float = _field(lo=0.0, lo_open=True)
+    gamma: float = _field(lo=0.0, hi=1.0, lo_open=True)
+    epsilon: float = _field(lo=0.0, hi=1.0)
+    lmbda: float = _field(lo=0.0, hi=1.0)
+    initial_value: float
+    trace_threshold: float = _field(1e-3, lo=0.0, hi=1.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ShapingConfig:
+    """Static state-potential shaping F = gamma Phi(s') - Phi(s) (SPEC 2, Cart Pole source).
+
+    Attributes:
+        kind: ``none`` or ``cart_pole_angle`` (Phi(s) = scale * (pi - |theta|), theta in radians).
+        scale: the potential's factor (100 in the SPEC).
+    """
+
+    kind: ShapingKind = "none"
+    scale: float = 1.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class TaskConfig:
+    """One phase (source or target): environment, features, learner, shaping, episode count."""
+
+    env: EnvConfig
+    features: FeaturesConfig
+    learner: LearnerConfig
+    shaping: ShapingConfig = ShapingConfig()
+    episodes: int = _field(lo=1)
+
+
+@dataclass(frozen=True, kw_only=True)
+class PTSConfig:
+    """Policy Transfer using reward Shaping (SPEC 1).
+
+    Attributes:
+        beta: step size of the secondary value function Phi, per active feature.
+        static: use the fixed Phi = R_pi of the paper's Eq. 2 instead of learning Phi.
+        corrected_selection: choose actions on Q + Phi instead of Q alone.
+    """
+
+    beta: float = _field(lo=0.0, lo_open=True)
+    static: bool = False
+    corrected_selection: bool = False
+
+
+@dataclass(frozen=True, kw_only=True)
+class PPRConfig:
+    """Probabilistic policy reuse (SPEC 1): reuse probability psi, multiplied by decay per episode."""
+
+    psi: float = _field(1.0, lo=0.0, hi=1.0)
+    decay: float = _field(lo=0.0, hi=1.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class TransferConfig:
+    """What is transferred, when, and how (SPEC 1 and 4).
+
+    Attributes:
+        source_episodes: transfer the source policy after each of these episode counts.
+        methods: the methods run on the target task.
+        mapping: the inter-task mapping chi_S / chi_A / rho_A.
+        pts: PTS options.
+        ppr: PPR options.
+        initial_value_overrides: per-method target initial Q value (Heavy CP: ppr and pts+ppr -1).
+    """
+
+    source_episodes: tuple[int, ...]
+    methods: tuple[Method, ...] = METHODS
+    mapping: MappingName
+    pts: PTSConfig
+    ppr: PPRConfig
+    initial_value_overrides: dict[Method, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ExperimentConfig:
+    """One experiment family: a source task, a target task and the transfer between them.
+
+    Attributes:
+        experiment: family name, written in the results' ``experiment`` column.
+        profile: the profile applied when the file was resolved (a record; ``None`` for none).
+        seed: base seed (learner draws from ``seed``, environment from ``seed + 1``).
+        trials: independent trials B per curve.
+        checkpoint_every_s: wall-clock seconds between checkpoints; 0 disables checkpoints.
+        engine: how trials are run.
+        source: the source task (its learning curve is Fig. 1 / 4 / 7).
+        target: the target task.
+        transfer: the transfer protocol.
+    """
+
+    experiment: str
+    profile: str | None = None
+    seed: int = _field(lo=0)
+    trials: int = _field(lo=1)
+    checkpoint_every_s: float = _field(600.0, lo=0.0)
+    engine: EngineConfig = EngineConfig()
+    source: TaskConfig
+    target: TaskConfig
+    transfer: TransferConfig
+
+    def target_learner(self, method: Method) -> LearnerConfig:
+        """The target learner of ``method``, with its initial-value override applied."""
+        override = self.transfer.initial_value_overrides.get(method)
+        if override is None:
+            return self.target.learner
+        return dataclasses.replace(self.target.learner, initial_value=override)
