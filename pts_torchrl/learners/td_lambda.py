@@ -1,0 +1,88 @@
+"""Watkins Q(lambda) and SARSA(lambda) with sparse replacing traces over a batched LinearQ."""
+from __future__ import annotations
+
+from typing import Literal
+
+import torch
+from torch import nn
+
+from pts_torchrl.learners.td_errors import q_learning_td_error, sarsa_td_error
+from pts_torchrl.learners.traces import ReplacingTraces
+from pts_torchrl.modules.linear_q import LinearQ
+
+Algorithm = Literal["q_lambda", "sarsa_lambda"]
+
+
+class TDLambda(nn.Module):
+    """Online TD(lambda) control for a batched :class:`LinearQ` (Sutton & Barto 2018, ch. 12).
+
+    One :meth:`update` per transition ``(s, a, r, s', a')`` of every trial:
+
+    1. replacing traces: ``e`` of the active features of ``(s, a)`` set to 1, of the same features
+       under the other actions to 0 (Singh & Sutton 1996);
+    2. ``delta = r + gamma (1 - terminated) target - Q(s, a)``, ``target = max_b Q(s', b)`` for
+       Watkins' Q(lambda) or ``Q(s', a')`` for SARSA(lambda), Q(s', .) read before this update;
+    3. ``theta += alpha delta e``;
+    4. ``e <- 0`` at the end of an episode and, for Q(lambda), after a non-greedy ``a'`` (Watkins' cut);
+       otherwise ``e <- gamma lambda e``, traces under ``trace_threshold`` dropped.
+
+    A truncated episode bootstraps from ``s'`` (pass ``terminated=False``, ``done=True``).
+
+    Example:
+        >>> import torch
+        >>> q = LinearQ(1, n_actions=2, n_features=4, n_active=1)
+        >>> learner = TDLambda(q, "q_lambda", alpha=0.5, gamma=1.0, lmbda=0.9)
+        >>> features, nothing = torch.tensor([[2]]), torch.tensor([False])
+        >>> delta = learner.update(features, torch.tensor([1]), torch.tensor([-1.0]), torch.zeros(1, 2),
+        ...                        torch.tensor([0]), torch.tensor([True]), nothing, nothing)
+        >>> delta, q.weight[0, 1, 2]
+        (tensor([-1.], dtype=torch.float64), tensor(-0.5000))
+    """
+
+    def __init__(self, q: LinearQ, algorithm: Algorithm, alpha: float, gamma: float, lmbda: float,
+                 trace_threshold: float = 1e-3) -> None:
+        super().__init__()
+        if algorithm not in ("q_lambda", "sarsa_lambda"):
+            raise ValueError(f"unknown algorithm {algorithm!r}; use 'q_lambda' or 'sarsa_lambda'")
+        if alpha <= 0 or not 0 < gamma <= 1 or not 0 <= lmbda <= 1:
+            raise ValueError(f"need alpha > 0, 0 < gamma <= 1, 0 <= lambda <= 1; got {alpha}, {gamma}, {lmbda}")
+        self.q, self.algorithm = q, algorithm
+        self.alpha, self.gamma, self.lmbda = alpha, gamma, lmbda
+        self.traces = ReplacingTraces(q.weight.shape[0], q.n_active, gamma * lmbda, trace_threshold,
+                                      device=q.weight.device)
+
+    def update(self, features: torch.Tensor, action: torch.Tensor, reward: torch.Tensor, next_action_value: torch.Tensor,
+               next_action: torch.Tensor, next_greedy: torch.Tensor, terminated: torch.Tensor, done: torch.Tensor,
+               active: torch.Tensor | None = None) -> torch.Tensor:
+        """Apply one transition to every ``active`` trial; returns ``delta`` ``[B]`` (0 where inactive).
+
+        ``next_action_value`` ``[B, A]`` is ``Q(s', .)`` before this update; ``next_action`` and
+        ``next_greedy`` the behaviour's ``a'`` and whether it was greedy; ``reward`` may include shaping.
+        """
+        if active is None:
+            active = torch.ones_like(done)
+        self.traces.visit(features, self.q.flat_index(features, action), active)
+        q_sa = self.q.value(features, action).to(torch.float64)
+        discount = self.gamma * (~terminated).to(torch.float64)
+        reward = reward.to(torch.float64)
+        next_action_value = next_action_value.to(torch.float64)
+        if self.algorithm == "q_lambda":
+            delta = q_learning_td_error(q_sa, reward, discount, next_action_value)
+            cut = done | ~next_greedy
+        else:
+            delta = sarsa_td_error(q_sa, reward, discount, next_action_value, next_action)
+            cut = done
+        delta = torch.where(active, delta, torch.zeros_like(delta))
+        self.traces.add_to(self.q.weight, self.alpha * delta)
+        self.traces.clear(cut | ~active)
+        return delta
+
+
+def WatkinsQLambda(q: LinearQ, alpha: float, gamma: float, lmbda: float, trace_threshold: float = 1e-3) -> TDLambda:
+    """Watkins' Q(lambda) with replacing traces (Watkins 1989; Singh & Sutton 1996)."""
+    return TDLambda(q, "q_lambda", alpha, gamma, lmbda, trace_threshold)
+
+
+def SarsaLambda(q: LinearQ, alpha: float, gamma: float, lmbda: float, trace_threshold: float = 1e-3) -> TDLambda:
+    """SARSA(lambda) with replacing traces (Rummery & Niranjan 1994; Singh & Sutton 1996)."""
+    return TDLambda(q, "sarsa_lambda", alpha, gamma, lmbda, trace_threshold)

@@ -1,0 +1,83 @@
+"""Linear action-value heads over sparse binary features, one weight table per trial."""
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+from tensordict.utils import NestedKey
+
+
+class LinearQ(TensorDictModuleBase):
+    """``Q(s, a) = theta_a^T phi(s) = sum_k theta[a, feature_k(s)]``, batched over trials.
+
+    The weights are a buffer ``[B, n_actions, n_features]`` (trial ``b`` owns ``weight[b]``); they are
+    changed by the learners' update rules, not by autograd. The same class holds the secondary
+    potential Phi of :class:`~pts_torchrl.modules.PolicyTransferShaping`.
+
+    Args:
+        batch_size: number of trials B.
+        n_actions: number of actions.
+        n_features: size of the feature space (``TileCoder.n_features``).
+        n_active: active features per state (``n_tilings``); ``initial_value`` is spread over them.
+        initial_value: initial Q of every state-action pair: each weight starts at
+            ``initial_value / n_active`` (the paper's -250 is a weight of -250/14).
+
+    Keyword Args:
+        in_key: features key. out_key: ``"action_value"``, TorchRL's QValueModule name.
+        dtype, device: of the weights.
+
+    Example:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> q = LinearQ(2, n_actions=3, n_features=1694, n_active=14, initial_value=-250.0)
+        >>> td = q(TensorDict({"features": torch.zeros(2, 14, dtype=torch.int64)}, batch_size=[2]))
+        >>> td["action_value"].shape, bool(torch.allclose(td["action_value"], torch.tensor(-250.0)))
+        (torch.Size([2, 3]), True)
+    """
+
+    def __init__(
+        self,
+        batch_size: int,
+        n_actions: int,
+        n_features: int,
+        n_active: int,
+        initial_value: float = 0.0,
+        *,
+        in_key: NestedKey = "features",
+        out_key: NestedKey = "action_value",
+        dtype: torch.dtype = torch.float32,
+        device: torch.device | str | None = None,
+    ) -> None:
+        super().__init__()
+        self.in_keys = [in_key]
+        self.out_keys = [out_key]
+        self.n_actions, self.n_features, self.n_active = n_actions, n_features, n_active
+        weight = torch.full((batch_size, n_actions, n_features), initial_value / n_active, dtype=dtype, device=device)
+        self.register_buffer("weight", weight)
+
+    def _check(self, features: torch.Tensor) -> None:
+        if features.ndim != 2 or features.shape[0] != self.weight.shape[0]:
+            raise ValueError(
+                f"LinearQ holds {self.weight.shape[0]} trials; features must be [B={self.weight.shape[0]}, "
+                f"n_active], got {list(features.shape)}"
+            )
+
+    def values(self, features: torch.Tensor) -> torch.Tensor:
+        """All action values ``[B, n_actions]`` of active features ``[B, n_active]``."""
+        self._check(features)
+        index = features[:, None, :].expand(-1, self.n_actions, -1)
+        return torch.gather(self.weight, 2, index).sum(-1)
+
+    def value(self, features: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """``Q(s, a)`` ``[B]`` of features ``[B, n_active]`` and actions ``[B]``."""
+        self._check(features)
+        return self.weight.view(-1)[self.flat_index(features, action)].sum(-1)
+
+    def flat_index(self, features: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """Positions ``[B, n_active]`` of the weights of ``(s, a)`` in ``weight.view(-1)``."""
+        trial = torch.arange(features.shape[0], device=features.device)
+        return (trial * self.n_actions + action)[:, None] * self.n_features + features
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        tensordict.set(self.out_keys[0], self.values(tensordict.get(self.in_keys[0])))
+        return tensordict
