@@ -1,0 +1,181 @@
+"""Shared TorchRL ``EnvBase`` machinery for the batched classic-control environments.
+
+Each environment is *stateless* in TorchRL's sense: the whole state of copy ``b`` travels in the
+tensordict, as ``"observation"`` (the physical state, which is fully observed) and ``"step_count"``
+(the steps taken in the current episode). The physics lives in a pure function over tensors; this
+module only wraps it: specs, input checks, the episode cap (a truncation), per-copy resets through the
+``"_reset"`` mask, and seeding through a ``torch.Generator``.
+"""
+from __future__ import annotations
+
+import abc
+from collections.abc import Sequence
+from typing import Literal, get_args
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torch import Tensor
+from torchrl.data import Bounded, Categorical, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+StartMode = Literal["fixed", "uniform"]
+"""How an episode starts: the paper's ``"fixed"`` start state, or ``"uniform"`` random starts."""
+
+_START_MODES: tuple[str, ...] = get_args(StartMode)
+
+
+def check_start(start: str) -> StartMode:
+    """Returns ``start`` if it names a start mode, else raises a ``ValueError`` listing the allowed ones."""
+    if start not in _START_MODES:
+        raise ValueError(f"unknown start {start!r}: use one of {_START_MODES}")
+    return start  # type: ignore[return-value]
+
+
+class BatchedClassicControlEnv(EnvBase):
+    """Base class of the batched, torch-native classic-control environments.
+
+    Subclasses set the specs through :meth:`_build_specs` and implement :meth:`_physics` (one step of
+    the pure dynamics) and :meth:`_start_states` (start states for every copy).
+
+    Args:
+        params: the environment's frozen physics parameters, passed to :meth:`_physics`.
+        n_actions: number of discrete actions.
+        obs_low, obs_high: bounds of the observation, one per state dimension.
+        batch_size: number of independent copies, an int or a shape; ``()`` for a single unbatched copy.
+        seed: seed of the environment's ``torch.Generator``; ``None`` draws a fresh one.
+        device: where the tensors live.
+        dtype: floating dtype of observations and rewards.
+        start: ``"fixed"`` or ``"uniform"``.
+        max_episode_steps: episode cap (a truncation); ``None`` for no cap.
+    """
+
+    def __init__(
+        self,
+        *,
+        params: object,
+        n_actions: int,
+        obs_low: Sequence[float],
+        obs_high: Sequence[float],
+        batch_size: int | Sequence[int],
+        seed: int | None,
+        device: torch.device | str | None,
+        dtype: torch.dtype,
+        start: StartMode,
+        max_episode_steps: int | None,
+    ) -> None:
+        self.start = check_start(start)
+        if not dtype.is_floating_point:
+            raise ValueError(f"dtype must be a floating dtype (torch.float32 or torch.float64), got {dtype}")
+        if max_episode_steps is not None and max_episode_steps < 1:
+            raise ValueError(f"max_episode_steps must be a positive int or None, got {max_episode_steps}")
+        batch_size = (batch_size,) if isinstance(batch_size, int) else tuple(batch_size)
+        super().__init__(device=device, batch_size=torch.Size(batch_size))
+        self.params = params
+        self.dtype = dtype
+        self.n_actions = n_actions
+        self.max_episode_steps = max_episode_steps
+        self._build_specs(obs_low, obs_high)
+        self._generator = torch.Generator(device=self.device)
+        self.set_seed(seed)
+
+    def _build_specs(self, obs_low: Sequence[float], obs_high: Sequence[float]) -> None:
+        shape = self.batch_size
+        dim = len(obs_low)
+        kw = {"device": self.device}
+        self.observation_spec = Composite(
+            observation=Bounded(
+                low=torch.tensor(obs_low, dtype=self.dtype).expand(*shape, dim),
+                high=torch.tensor(obs_high, dtype=self.dtype).expand(*shape, dim),
+                shape=(*shape, dim),
+                dtype=self.dtype,
+                **kw,
+            ),
+            step_count=Unbounded(shape=(*shape, 1), dtype=torch.int64, **kw),
+            shape=shape,
+        )
+        self.action_spec = Categorical(self.n_actions, shape=shape, dtype=torch.int64, **kw)
+        self.reward_spec = Unbounded(shape=(*shape, 1), dtype=self.dtype, **kw)
+        self.done_spec = Composite(
+            done=Categorical(2, shape=(*shape, 1), dtype=torch.bool, **kw),
+            terminated=Categorical(2, shape=(*shape, 1), dtype=torch.bool, **kw),
+            truncated=Categorical(2, shape=(*shape, 1), dtype=torch.bool, **kw),
+            shape=shape,
+        )
+        self._bool_zeros = torch.zeros((*shape, 1), dtype=torch.bool, device=self.device)
+
+    @abc.abstractmethod
+    def _physics(self, state: Tensor, action: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+        """One step of the pure dynamics: ``(next_state [*B, d], reward [*B], terminated [*B])``."""
+
+    @abc.abstractmethod
+    def _start_states(self) -> Tensor:
+        """Start states ``[*B, d]`` for every copy, drawn from ``self._generator`` if random."""
+
+    def _set_seed(self, seed: int | None) -> None:
+        if seed is None:
+            self._generator.seed()
+        else:
+            self._generator.manual_seed(seed)
+
+    def _assert_tensordict_shape(self, tensordict: TensorDictBase) -> None:
+        if tensordict.batch_size != self.batch_size:
+            raise RuntimeError(
+                f"{type(self).__name__} holds {tuple(self.batch_size)} copies but got a tensordict with "
+                f"batch_size {tuple(tensordict.batch_size)}: pass a tensordict with "
+                f"batch_size == env.batch_size (start from env.reset())"
+            )
+
+    def _check_action(self, action: Tensor) -> None:
+        if action.shape != self.batch_size:
+            raise ValueError(
+                f"action has shape {tuple(action.shape)} but {type(self).__name__} expects one integer "
+                f"action index per copy, shape {tuple(self.batch_size)} (not one-hot, no trailing dim)"
+            )
+        if action.dtype.is_floating_point or action.dtype == torch.bool:
+            raise TypeError(f"action must be an integer tensor (torch.int64), got {action.dtype}")
+        if ((action < 0) | (action >= self.n_actions)).any():
+            bad = action[(action < 0) | (action >= self.n_actions)]
+            raise ValueError(
+                f"action out of range: got {bad.unique().tolist()}, "
+                f"{type(self).__name__} takes actions 0..{self.n_actions - 1}"
+            )
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        action = tensordict.get("action")
+        self._check_action(action)
+        state, reward, terminated = self._physics(tensordict.get("observation"), action)
+        step_count = tensordict.get("step_count") + 1
+        terminated = terminated.unsqueeze(-1)
+        if self.max_episode_steps is None:
+            truncated = self._bool_zeros.clone()
+            done = terminated
+        else:
+            truncated = (step_count >= self.max_episode_steps) & ~terminated
+            done = terminated | truncated
+        return TensorDict._new_unsafe(
+            {
+                "observation": state,
+                "step_count": step_count,
+                "reward": reward.unsqueeze(-1),
+                "terminated": terminated,
+                "truncated": truncated,
+                "done": done,
+            },
+            batch_size=self.batch_size,
+            device=self.device,
+        )
+
+    def _reset(self, tensordict: TensorDictBase | None, **kwargs) -> TensorDictBase:
+        # Start states for every copy; with a partial "_reset" mask EnvBase.reset keeps the old
+        # values of the copies that are not reset.
+        return TensorDict._new_unsafe(
+            {
+                "observation": self._start_states(),
+                "step_count": torch.zeros((*self.batch_size, 1), dtype=torch.int64, device=self.device),
+                "terminated": self._bool_zeros.clone(),
+                "truncated": self._bool_zeros.clone(),
+                "done": self._bool_zeros.clone(),
+            },
+            batch_size=self.batch_size,
+            device=self.device,
+        )

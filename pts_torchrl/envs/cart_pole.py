@@ -1,0 +1,215 @@
+"""Cart Pole and Heavy Cart Pole (Barto, Sutton & Anderson 1983), batched and torch-native.
+
+The physics as the paper's authors used them: Euler integration without friction, velocities
+clipped to +-6. They equal gymnasium's ``CartPole-v1`` (``euler``) with the pole mass changed, up to
+the velocity clip; the reward, the start and the episode cap differ. Heavy Cart Pole is
+``CartPoleEnv(pole_mass=1.0)``.
+"""
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import torch
+from torch import Tensor
+
+from pts_torchrl.envs._batched_env import BatchedClassicControlEnv, StartMode, check_start
+
+
+@dataclass(frozen=True)
+class CartPoleParams:
+    """Constants of Cart Pole (Barto, Sutton & Anderson 1983); ``pole_mass=1.0`` is Heavy Cart Pole."""
+
+    gravity: float = 9.8
+    cart_mass: float = 1.0
+    pole_mass: float = 0.1
+    half_length: float = 0.5
+    force_mag: float = 10.0
+    tau: float = 0.02
+    max_speed: float = 6.0
+    x_threshold: float = 2.4
+    theta_threshold: float = 12 * 2 * math.pi / 360
+    uniform_start_range: float = 0.05
+
+
+class _Constants(NamedTuple):
+    force_over_mass: Tensor  # [2] +-force / total mass, per action
+    four_thirds_length: Tensor  # [] 4/3 l
+    low: Tensor  # [4] lower state clip (velocities only)
+    high: Tensor  # [4] upper state clip
+    limit: Tensor  # [4] failure thresholds on |state|
+    fail_reward: Tensor  # [] -1
+    zero: Tensor  # [] 0
+    pml_over_mass: float  # m_p l / (m_c + m_p)
+    length_mp_over_mass: float  # l m_p / (m_c + m_p)
+
+
+@functools.lru_cache(maxsize=None)
+def _constants(params: CartPoleParams, dtype: torch.dtype, device: torch.device) -> _Constants:
+    total_mass = params.cart_mass + params.pole_mass
+    inf, v = math.inf, params.max_speed
+    kw = {"dtype": dtype, "device": device}
+    return _Constants(
+        force_over_mass=torch.tensor([-params.force_mag, params.force_mag], **kw) / total_mass,
+        four_thirds_length=torch.tensor(4.0 / 3.0 * params.half_length, **kw),
+        low=torch.tensor([-inf, -v, -inf, -v], **kw),
+        high=torch.tensor([inf, v, inf, v], **kw),
+        limit=torch.tensor([params.x_threshold, inf, params.theta_threshold, inf], **kw),
+        fail_reward=torch.tensor(-1.0, **kw),
+        zero=torch.tensor(0.0, **kw),
+        pml_over_mass=params.pole_mass * params.half_length / total_mass,
+        length_mp_over_mass=params.half_length * params.pole_mass / total_mass,
+    )
+
+
+def cart_pole_step(state: Tensor, action: Tensor, params: CartPoleParams) -> tuple[Tensor, Tensor, Tensor]:
+    """One Euler step of Cart Pole for a batch of carts; pure and branch-free.
+
+    With ``F = +-10`` N, ``m = m_c + m_p`` and ``l`` the pole's half-length::
+
+        temp = (F + m_p l thdot^2 sin th) / m
+        thacc = (g sin th - cos th temp) / (l (4/3 - m_p cos^2 th / m))
+        xacc = temp - m_p l thacc cos th / m
+        (x, xdot, th, thdot) += tau (xdot, xacc, thdot, thacc), then xdot, thdot clipped to +-6
+
+    Args:
+        state: ``[*B, 4]`` states ``(x, xdot, th, thdot)``.
+        action: ``[*B]`` int64 in ``{0 push left, 1 push right}``; not range-checked here.
+        params: the constants.
+
+    Returns:
+        ``(next_state [*B, 4], reward [*B], terminated [*B] bool)``: terminated when
+        ``|x'| > 2.4`` or ``|th'| > 12`` degrees, with reward -1 on that step and 0 otherwise.
+    """
+    k = _constants(params, state.dtype, state.device)
+    _, xdot, th, thdot = state.unbind(-1)
+    cos, sin = torch.cos(th), torch.sin(th)
+    temp = torch.addcmul(k.force_over_mass[action], thdot.square(), sin, value=k.pml_over_mass)
+    numerator = torch.addcmul(params.gravity * sin, cos, temp, value=-1.0)
+    thacc = numerator / torch.addcmul(k.four_thirds_length, cos, cos, value=-k.length_mp_over_mass)
+    xacc = torch.addcmul(temp, thacc, cos, value=-k.pml_over_mass)
+    derivative = torch.stack((xdot, xacc, thdot, thacc), dim=-1)
+    next_state = torch.clamp(torch.add(state, derivative, alpha=params.tau), k.low, k.high)
+    terminated = (next_state.abs() > k.limit).any(dim=-1)
+    return next_state, torch.where(terminated, k.fail_reward, k.zero), terminated
+
+
+def cart_pole_start(
+    shape: Sequence[int],
+    params: CartPoleParams,
+    *,
+    start: StartMode = "fixed",
+    generator: torch.Generator | None = None,
+    dtype: torch.dtype = torch.float32,
+    device: torch.device | str | None = None,
+) -> Tensor:
+    """Start states ``[*shape, 4]``: all zeros (``"fixed"``) or each ``~ U[-0.05, 0.05)`` (``"uniform"``).
+
+    Random draws are made in float64 from ``generator`` whatever ``dtype``.
+    """
+    if check_start(start) == "fixed":
+        return torch.zeros((*shape, 4), dtype=dtype, device=device)
+    u = torch.rand((*shape, 4), generator=generator, dtype=torch.float64, device=device)
+    r = params.uniform_start_range
+    return (u * (2 * r) - r).to(dtype)
+
+
+class CartPoleEnv(BatchedClassicControlEnv):
+    """Cart Pole: balance a pole on a cart by pushing it left or right (Barto, Sutton & Anderson 1983).
+
+    ``batch_size`` independent copies in one TorchRL ``EnvBase``; each copy resets on its own.
+    Heavy Cart Pole, the paper's target task, is ``CartPoleEnv(pole_mass=1.0)``.
+
+    Observation, ``"observation"`` ``[*B, 4]``:
+
+    ====  ======================  ==========  =========
+    idx   observation             min         max
+    ====  ======================  ==========  =========
+    0     cart position x (m)     -4.8        4.8
+    1     cart velocity xdot      -6          6
+    2     pole angle th (rad)     -24 deg     24 deg
+    3     pole angular vel thdot  -6          6
+    ====  ======================  ==========  =========
+
+    (The episode fails at ``|x| > 2.4`` or ``|th| > 12`` degrees, so the last observation may pass
+    those limits by one step.)
+
+    Actions, ``"action"`` ``[*B]`` int64: 0 push left (-10 N), 1 push right (+10 N).
+
+    Dynamics: g = 9.8, cart mass 1.0, pole mass 0.1 (Heavy: 1.0), half-length l = 0.5, tau = 0.02 s,
+    Euler integration, no friction::
+
+        temp = (F + m_p l thdot^2 sin th) / (m_c + m_p)
+        thacc = (g sin th - cos th temp) / (l (4/3 - m_p cos^2 th / (m_c + m_p)))
+        xacc = temp - m_p l thacc cos th / (m_c + m_p)
+        x += tau xdot; xdot += tau xacc; th += tau thdot; thdot += tau thacc
+        xdot, thdot clipped to [-6, 6]
+
+    Reward: -1 on the failing step, 0 otherwise.
+
+    Start: ``"fixed"`` (default, the authors') all zeros; ``"uniform"`` each ``~ U[-0.05, 0.05)``
+    (gymnasium).
+
+    Episode end: terminated when ``|x| > 2.4`` or ``|th| > 12`` degrees; truncated when
+    ``"step_count"`` reaches ``max_episode_steps`` (1000 by default; ``None`` for no cap).
+
+    Args:
+        batch_size: number of independent copies (int or shape); ``()`` for one unbatched copy.
+        seed: seed of the environment's ``torch.Generator`` (used by ``"uniform"`` starts).
+        device: device of every tensor.
+        dtype: floating dtype of observations and rewards (``torch.float32`` or ``torch.float64``).
+        start: ``"fixed"`` or ``"uniform"``.
+        max_episode_steps: episode cap, as a truncation; ``None`` for none.
+        pole_mass: mass of the pole, 0.1 (Cart Pole) or 1.0 (Heavy Cart Pole).
+
+    Example:
+        >>> from pts_torchrl.envs import CartPoleEnv
+        >>> env = CartPoleEnv(batch_size=4, pole_mass=1.0, seed=0)
+        >>> rollout = env.rollout(50, break_when_any_done=False)
+        >>> rollout["next", "observation"].shape
+        torch.Size([4, 50, 4])
+        >>> bool((rollout["next", "reward"] == -rollout["next", "terminated"].float()).all())
+        True
+    """
+
+    def __init__(
+        self,
+        *,
+        batch_size: int | Sequence[int] = (),
+        seed: int | None = None,
+        device: torch.device | str | None = None,
+        dtype: torch.dtype = torch.float32,
+        start: StartMode = "fixed",
+        max_episode_steps: int | None = 1000,
+        pole_mass: float = 0.1,
+    ) -> None:
+        params = CartPoleParams(pole_mass=pole_mass)
+        x_max, th_max, v = 2 * params.x_threshold, 2 * params.theta_threshold, params.max_speed
+        super().__init__(
+            params=params,
+            n_actions=2,
+            obs_low=(-x_max, -v, -th_max, -v),
+            obs_high=(x_max, v, th_max, v),
+            batch_size=batch_size,
+            seed=seed,
+            device=device,
+            dtype=dtype,
+            start=start,
+            max_episode_steps=max_episode_steps,
+        )
+
+    def _physics(self, state: Tensor, action: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+        return cart_pole_step(state, action, self.params)
+
+    def _start_states(self) -> Tensor:
+        return cart_pole_start(
+            self.batch_size,
+            self.params,
+            start=self.start,
+            generator=self._generator,
+            dtype=self.dtype,
+            device=self.device,
+        )
