@@ -1,0 +1,247 @@
+"""The fused online agent loop: all B trials at once, one numba thread per trial (``prange``).
+
+Each trial runs the agent-step contract of docs/architecture.md over its rows of the draws chunk:
+
+1. ``s', r, term = env(s, a)``; ``t += 1``; ``trunc = t >= cap and not term``; ``done = term or trunc``.
+2. ``x' = features(s')``; ``q' = Q(x', .)`` before any update of this step.
+3. ``a' = behaviour(q', s', u[0])``; ``greedy = q'[a'] == max q'``.
+4. Shaping ``F`` (Brys et al. 2015): dynamic Phi learned by SARSA(lambda) on ``-R_pi`` with step beta,
+   ``delta_phi = -R_pi(s, a) + gamma c Phi(x', a') - Phi(x, a)``, ``F = gamma c Phi_new(x', a') - Phi(x, a)``;
+   static ``F = gamma c R_pi(s', a') - R_pi(s, a)``; state potential ``F = gamma c P(s') - P(s)`` with
+   ``P(s) = scale (pi - |s_dim|)``; ``c = 1 - term``.
+5. ``delta = r + F + gamma c target - Q(x, a)`` with ``target = max q'`` (Watkins 1989 Q(lambda)) or
+   ``q'[a']`` (SARSA(lambda), Rummery & Niranjan 1994); replacing traces (Singh & Sutton 1996);
+   ``theta += alpha delta e``; cut if ``done`` or (Watkins and not greedy), else decay by ``gamma lambda``.
+6. Metrics: steps and environment return per episode.
+7. If done: clear Phi's traces, ``psi *= decay``, reset to the copy's start, ``a' = behaviour(Q(x0, .), s0, u[1])``.
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numba as nb
+import numpy as np
+
+from pts_torchrl.kernels.behaviour import behave, linear_value, linear_values, max_value, r_pi_all
+from pts_torchrl.kernels.physics import env_step
+from pts_torchrl.kernels.behaviour import SourceParams
+from pts_torchrl.kernels.tiles import TileParams, tile_features
+from pts_torchrl.kernels.traces import trace_clear, trace_replace, trace_update_cut, trace_update_decay
+
+SHAPING_NONE = 0
+SHAPING_DYNAMIC = 1
+SHAPING_STATIC = 2
+SHAPING_STATE = 3
+
+
+class EnvParams(NamedTuple):
+    env: int  # physics.MC2D | MC3D | CART_POLE
+    cap: int  # episode cap (truncation)
+    params: np.ndarray  # physics.env_params(env)
+    start: np.ndarray  # [B, d] float64 start state of every copy
+
+
+class LearnerParams(NamedTuple):
+    sarsa: bool  # False: Watkins Q(lambda)
+    alpha: float
+    gamma: float
+    lam: float
+    epsilon: float
+    threshold: float
+    corrected: bool  # greedy choice on Q + Phi (dynamic or static PTS)
+
+
+class ShapingParams(NamedTuple):
+    mode: int  # SHAPING_*
+    beta: float  # dynamic Phi step size
+    scale: float  # state potential scale
+    dim: int  # state potential dimension (Cart Pole theta: 2)
+
+
+class Traces(NamedTuple):
+    """Sparse traces of B trials (see ``traces``), mutated in place; unused ones may be ``[B, 1]``."""
+
+    feat: np.ndarray  # [B, C] int32
+    act: np.ndarray  # [B, C] int32
+    val: np.ndarray  # [B, C] float64
+    count: np.ndarray  # [B] int64
+    pos: np.ndarray  # [B, F] int32, -1 = none
+
+
+class Scratch(NamedTuple):
+    s_src: np.ndarray
+    x_src: np.ndarray
+    q_src: np.ndarray
+
+
+@nb.njit(cache=True)
+def _scratch(src):
+    return Scratch(
+        np.empty(src.chi_dims.shape[1]),
+        np.empty(src.tiles.n_tilings, np.int64),
+        np.empty(src.weights.shape[1]),
+    )
+
+
+@nb.njit(cache=True)
+def _selection(q, pot, s, x, b, shaping, corrected, phi, src, sc, out):
+    """Values the greedy choice uses: ``q``, or ``q + Phi(x, .)`` when corrected."""
+    out[:] = q
+    if corrected and shaping.mode == SHAPING_DYNAMIC:
+        linear_values(phi[b], x, pot)
+        out += pot
+    elif corrected and shaping.mode == SHAPING_STATIC:
+        r_pi_all(src, src.weights[b], s, sc.s_src, sc.x_src, sc.q_src, pot)
+        out += pot
+
+
+@nb.njit(cache=True)
+def _state_potential(shaping, s):
+    return shaping.scale * (math.pi - abs(s[shaping.dim]))
+
+
+@nb.njit(cache=True)
+def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, action, t, ret, episodes,
+               theta, tr, phi, ptr, psi, draws, cursor, max_episodes, steps_out, returns_out):
+    n_rows = draws.shape[0]
+    c = cursor[b]
+    ep = episodes[b]
+    if c >= n_rows or ep >= max_episodes:
+        return
+    n_actions = theta.shape[1]
+    gamma = lp.gamma
+    gl = gamma * lp.lam
+    dynamic = shaping.mode == SHAPING_DYNAMIC
+    static = shaping.mode == SHAPING_STATIC
+    s = state[b].copy()
+    s_next = np.empty_like(s)
+    x = np.empty(tiles.n_tilings, np.int64)
+    x_next = np.empty_like(x)
+    q_next = np.empty(n_actions)
+    q_sel = np.empty(n_actions)
+    pot = np.empty(n_actions)
+    r_s = np.empty(n_actions)
+    r_n = np.empty(n_actions)
+    sc = _scratch(src)
+    w_src = src.weights[b]
+    w = theta[b]
+    feat, act, val, pos = tr.feat[b], tr.act[b], tr.val[b], tr.pos[b]
+    count = tr.count[b]
+    pw = phi[b]
+    pfeat, pact, pval, ppos = ptr.feat[b], ptr.act[b], ptr.val[b], ptr.pos[b]
+    pcount = ptr.count[b]
+    a = action[b]
+    tb = t[b]
+    rb = ret[b]
+    ps = psi[b]
+    tile_features(tiles, s, x)
+    while c < n_rows and ep < max_episodes:
+        u = draws[c, b]
+        s_next[:] = s
+        r, term = env_step(envp.env, s_next, a, envp.params)
+        tb += 1
+        done = term or tb >= envp.cap
+        cont = 0.0 if term else 1.0
+        tile_features(tiles, s_next, x_next)
+        linear_values(w, x_next, q_next)
+        _selection(q_next, pot, s_next, x_next, b, shaping, lp.corrected, phi, src, sc, q_sel)
+        a_next = behave(q_sel, s_next, u[0], lp.epsilon, use_ppr, ps, src, w_src, sc.s_src, sc.x_src, sc.q_src)
+        greedy = q_next[a_next] == max_value(q_next)
+        f_shape = 0.0
+        if dynamic:
+            phi_sa = linear_value(pw, x, a)
+            r_pi_all(src, w_src, s, sc.s_src, sc.x_src, sc.q_src, r_s)
+            pcount = trace_replace(pfeat, pact, pval, ppos, pcount, x, a)
+            delta_phi = -r_s[a] + gamma * cont * linear_value(pw, x_next, a_next) - phi_sa
+            pcount = trace_update_decay(pw, pfeat, pact, pval, ppos, pcount, shaping.beta * delta_phi, gl,
+                                        lp.threshold)
+            f_shape = gamma * cont * linear_value(pw, x_next, a_next) - phi_sa
+        elif static:
+            r_pi_all(src, w_src, s, sc.s_src, sc.x_src, sc.q_src, r_s)
+            r_pi_all(src, w_src, s_next, sc.s_src, sc.x_src, sc.q_src, r_n)
+            f_shape = gamma * cont * r_n[a_next] - r_s[a]
+        elif shaping.mode == SHAPING_STATE:
+            f_shape = gamma * cont * _state_potential(shaping, s_next) - _state_potential(shaping, s)
+        q_sa = linear_value(w, x, a)
+        count = trace_replace(feat, act, val, pos, count, x, a)
+        target = q_next[a_next] if lp.sarsa else max_value(q_next)
+        delta = r + f_shape + gamma * cont * target - q_sa
+        if done or not (lp.sarsa or greedy):
+            count = trace_update_cut(w, feat, act, val, pos, count, lp.alpha * delta)
+        else:
+            count = trace_update_decay(w, feat, act, val, pos, count, lp.alpha * delta, gl, lp.threshold)
+        rb += r
+        if done:
+            steps_out[b, ep] = tb
+            returns_out[b, ep] = rb
+            ep += 1
+            tb = 0
+            rb = 0.0
+            if dynamic:
+                pcount = trace_clear(pfeat, ppos, pcount)
+            if use_ppr:
+                ps *= ppr_decay
+            s_next[:] = envp.start[b]
+            tile_features(tiles, s_next, x_next)
+            linear_values(w, x_next, q_next)
+            _selection(q_next, pot, s_next, x_next, b, shaping, lp.corrected, phi, src, sc, q_sel)
+            a_next = behave(q_sel, s_next, u[1], lp.epsilon, use_ppr, ps, src, w_src, sc.s_src, sc.x_src,
+                            sc.q_src)
+        s, s_next = s_next, s
+        x, x_next = x_next, x
+        a = a_next
+        c += 1
+    state[b, :] = s
+    action[b] = a
+    t[b] = tb
+    ret[b] = rb
+    episodes[b] = ep
+    cursor[b] = c
+    tr.count[b] = count
+    ptr.count[b] = pcount
+    psi[b] = ps
+
+
+@nb.njit(cache=True, parallel=True)
+def run_chunk_kernel(envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, action, t, ret, episodes,
+                     theta, tr, phi, ptr, psi, draws, cursor, max_episodes, steps_out, returns_out):
+    """Advance every trial over its remaining rows of ``draws`` ``[T, B, 2, 6]`` or until ``max_episodes``.
+
+    Numba's parallel regions take no tuples holding arrays, so the tuples are unpacked here and rebuilt
+    per trial.
+    """
+    e0, e1, e2, e3 = envp
+    k0, k1, k2, k3, k4, k5 = tiles
+    s0, s1, s2, s3, s4, s5, s6 = src
+    j0, j1, j2, j3, j4, j5 = s1
+    q0, q1, q2, q3, q4 = tr
+    p0, p1, p2, p3, p4 = ptr
+    for b in nb.prange(state.shape[0]):
+        _run_trial(b, EnvParams(e0, e1, e2, e3), TileParams(k0, k1, k2, k3, k4, k5), lp, shaping,
+                   SourceParams(s0, TileParams(j0, j1, j2, j3, j4, j5), s2, s3, s4, s5, s6), use_ppr, ppr_decay,
+                   state, action, t, ret, episodes, theta, Traces(q0, q1, q2, q3, q4), phi,
+                   Traces(p0, p1, p2, p3, p4), psi, draws, cursor, max_episodes, steps_out, returns_out)
+
+
+@nb.njit(cache=True)
+def _initial_action(b, tiles, lp, shaping, src, use_ppr, state, action, theta, phi, psi, draws):
+    n_actions = theta.shape[1]
+    s = state[b].copy()
+    x = np.empty(tiles.n_tilings, np.int64)
+    q = np.empty(n_actions)
+    q_sel = np.empty(n_actions)
+    pot = np.empty(n_actions)
+    sc = _scratch(src)
+    tile_features(tiles, s, x)
+    linear_values(theta[b], x, q)
+    _selection(q, pot, s, x, b, shaping, lp.corrected, phi, src, sc, q_sel)
+    action[b] = behave(q_sel, s, draws[b], lp.epsilon, use_ppr, psi[b], src, src.weights[b], sc.s_src, sc.x_src,
+                       sc.q_src)
+
+
+@nb.njit(cache=True)
+def initial_action_kernel(tiles, lp, shaping, src, use_ppr, state, action, theta, phi, psi, draws):
+    """``action[b] = behaviour(Q(x(s_b), .), s_b, draws[b])`` for the current state of every trial."""
+    for b in range(state.shape[0]):
+        _initial_action(b, tiles, lp, shaping, src, use_ppr, state, action, theta, phi, psi, draws)

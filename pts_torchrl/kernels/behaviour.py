@@ -1,0 +1,140 @@
+"""Linear values, epsilon-greedy, source policy, R_pi and PPR for one trial (numba scalars).
+
+Draw slots (docs/architecture.md, *Behaviour and random draws*): 0 ``u_reuse``, 1 ``u_chi``,
+2 ``u_rho``, 3 ``u_explore``, 4 ``u_action``, 5 ``u_tie``.
+
+- epsilon-greedy: ``u_explore < epsilon`` -> ``floor(u_action A)``; else the ``floor(u_tie n_ties)``-th
+  maximising action in index order.
+- PPR (Fernandez & Veloso 2006): ``u_reuse < psi`` -> ``rho_A(pi_src(chi_S(s)))``, the state-mapping
+  alternative sampled with ``u_chi``, source ties broken with ``u_tie``, ``rho_A`` sampled with ``u_rho``.
+- ``R_pi(s, a) = mean_i pi_src(chi_S,i(s), chi_A(a))``, ``pi_src`` = 1 on every tied greedy source action
+  (Brys et al. 2015).
+- An ambiguous mapping with cumulative probabilities ``c`` picks the first ``i`` with ``u < c_i``.
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numba as nb
+import numpy as np
+
+from pts_torchrl.kernels.tiles import TileParams, tile_features
+
+U_REUSE, U_CHI, U_RHO, U_EXPLORE, U_ACTION, U_TIE = 0, 1, 2, 3, 4, 5
+N_DRAWS = 6
+
+
+class SourceParams(NamedTuple):
+    """A source policy greedy on a linear Q, with the inter-task mappings (all numba-passable)."""
+
+    weights: np.ndarray  # [B, A_src, F_src] source Q weights per trial
+    tiles: TileParams  # the source tile coder
+    chi_dims: np.ndarray  # [n_alt, d_src] int64: target-state dims of each chi_S alternative
+    chi_cum: np.ndarray  # [n_alt] float64 cumulative probabilities
+    chi_a: np.ndarray  # [A] int64: chi_A, target action -> source action
+    rho_a: np.ndarray  # [A_src, n_rho] int64: rho_A alternatives, source action -> target action
+    rho_cum: np.ndarray  # [A_src, n_rho] float64 cumulative probabilities
+
+
+@nb.njit(cache=True)
+def linear_values(w, x, out):
+    """``out[a] = sum_k w[a, x_k]``, summed in tiling order in float64."""
+    for a in range(w.shape[0]):
+        acc = 0.0
+        for k in range(x.shape[0]):
+            acc += w[a, x[k]]
+        out[a] = acc
+
+
+@nb.njit(cache=True)
+def linear_value(w, x, a):
+    """``sum_k w[a, x_k]``, summed in tiling order in float64."""
+    acc = 0.0
+    for k in range(x.shape[0]):
+        acc += w[a, x[k]]
+    return acc
+
+
+@nb.njit(cache=True)
+def max_value(q):
+    m = q[0]
+    for a in range(1, q.shape[0]):
+        if q[a] > m:
+            m = q[a]
+    return m
+
+
+@nb.njit(cache=True)
+def greedy_tie(q, u_tie):
+    """The ``floor(u_tie n_ties)``-th maximising action of ``q`` in index order."""
+    m = max_value(q)
+    n_ties = 0
+    for a in range(q.shape[0]):
+        if q[a] == m:
+            n_ties += 1
+    pick = min(int(math.floor(u_tie * n_ties)), n_ties - 1)
+    for a in range(q.shape[0]):
+        if q[a] == m:
+            if pick == 0:
+                return a
+            pick -= 1
+    return q.shape[0] - 1
+
+
+@nb.njit(cache=True)
+def epsilon_greedy(q, epsilon, u_explore, u_action, u_tie):
+    if u_explore < epsilon:
+        return min(int(math.floor(u_action * q.shape[0])), q.shape[0] - 1)
+    return greedy_tie(q, u_tie)
+
+
+@nb.njit(cache=True)
+def pick_alternative(cum, u):
+    """First ``i`` with ``u < cum[i]`` (the last one if rounding leaves none)."""
+    for i in range(cum.shape[0]):
+        if u < cum[i]:
+            return i
+    return cum.shape[0] - 1
+
+
+@nb.njit(cache=True)
+def source_values(src, w_src, s, alt, s_src, x_src, q_src):
+    """``q_src = Q_src(chi_S,alt(s), .)``; ``s_src``, ``x_src`` are scratch buffers."""
+    for j in range(s_src.shape[0]):
+        s_src[j] = s[src.chi_dims[alt, j]]
+    tile_features(src.tiles, s_src, x_src)
+    linear_values(w_src, x_src, q_src)
+
+
+@nb.njit(cache=True)
+def r_pi_all(src, w_src, s, s_src, x_src, q_src, out):
+    """``out[a] = R_pi(s, a)`` for every target action ``a``."""
+    n_alt = src.chi_dims.shape[0]
+    out[:] = 0.0
+    for i in range(n_alt):
+        source_values(src, w_src, s, i, s_src, x_src, q_src)
+        m = max_value(q_src)
+        for a in range(out.shape[0]):
+            if q_src[src.chi_a[a]] == m:
+                out[a] += 1.0
+    for a in range(out.shape[0]):
+        out[a] /= n_alt
+
+
+@nb.njit(cache=True)
+def ppr_action(src, w_src, s, u, s_src, x_src, q_src):
+    """The reused action ``rho_A(pi_src(chi_S(s)))`` from draws ``u`` (slots ``u_chi``, ``u_rho``, ``u_tie``)."""
+    alt = pick_alternative(src.chi_cum, u[U_CHI])
+    source_values(src, w_src, s, alt, s_src, x_src, q_src)
+    a_src = greedy_tie(q_src, u[U_TIE])
+    j = pick_alternative(src.rho_cum[a_src], u[U_RHO])
+    return src.rho_a[a_src, j]
+
+
+@nb.njit(cache=True)
+def behave(q_sel, s, u, epsilon, use_ppr, psi, src, w_src, s_src, x_src, q_src):
+    """Behaviour action: PPR with probability ``psi`` (``u_reuse < psi``), else epsilon-greedy on ``q_sel``."""
+    if use_ppr and u[U_REUSE] < psi:
+        return ppr_action(src, w_src, s, u, s_src, x_src, q_src)
+    return epsilon_greedy(q_sel, epsilon, u[U_EXPLORE], u[U_ACTION], u[U_TIE])

@@ -1,0 +1,253 @@
+"""Python API of the fused fast path: numpy arrays in, results written in place.
+
+``FusedAgent`` holds the fixed configuration (environment, tile coder, learner, shaping, source policy,
+PPR); ``FusedState`` holds every array the loop mutates, which may be ``.numpy()`` views of torch
+tensors. The loop is the agent-step contract of docs/architecture.md, run by ``agent.run_chunk_kernel``.
+
+Example (Mountain Car 2D, Watkins Q(lambda), SPEC section 3):
+
+>>> import numpy as np
+>>> from pts_torchrl.kernels import FusedAgent, make_tiles
+>>> tiles = make_tiles(14, 10, [-1.2, -0.07], [0.6, 0.07])
+>>> agent = FusedAgent.create("mc2d", tiles, batch=4, algorithm="q_lambda", alpha=0.1 / 14, gamma=1.0,
+...                           lam=0.95, epsilon=0.1)
+>>> st = agent.allocate(q0=-250.0)
+>>> rng = np.random.default_rng(0)
+>>> agent.initial_action(st, rng.random((4, 6)))
+>>> steps, returns = np.zeros((4, 3), np.int32), np.zeros((4, 3))
+>>> while not agent.run_chunk(st, rng.random((1000, 4, 2, 6)), 3, steps, returns):
+...     st.cursor[:] = 0
+>>> bool((steps > 0).all() and (returns == -steps).all())
+True
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from pts_torchrl.kernels.agent import (
+    SHAPING_DYNAMIC, SHAPING_NONE, SHAPING_STATE, SHAPING_STATIC, EnvParams, LearnerParams, ShapingParams,
+    Traces, initial_action_kernel, run_chunk_kernel,
+)
+from pts_torchrl.kernels.behaviour import N_DRAWS, SourceParams
+from pts_torchrl.kernels.mappings import Mapping, identity_mapping
+from pts_torchrl.kernels.physics import CART_POLE, EPISODE_CAP, MC2D, MC3D, N_ACTIONS, STATE_DIM, env_params
+from pts_torchrl.kernels.tiles import TileParams, make_tiles
+from pts_torchrl.kernels.traces import trace_capacity
+
+EnvName = Literal["mc2d", "mc3d", "cart_pole"]
+Algorithm = Literal["q_lambda", "sarsa_lambda"]
+Shaping = Literal["none", "dynamic", "static", "state"]
+
+ENV_IDS = {"mc2d": MC2D, "mc3d": MC3D, "cart_pole": CART_POLE}
+_SHAPING_IDS = {"none": SHAPING_NONE, "dynamic": SHAPING_DYNAMIC, "static": SHAPING_STATIC,
+                "state": SHAPING_STATE}
+
+
+def start_states(env: EnvName, batch: int, offsets: np.ndarray | None = None) -> np.ndarray:
+    """Start state of every copy, ``[B, d]`` float64 (SPEC section 2).
+
+    MC2D ``(-0.5, 0)``; Cart Pole zeros; MC3D ``x = -pi/6 + offsets[:, 0]``, ``y = -pi/6 + offsets[:, 1]``,
+    velocities 0, with ``offsets`` ``[B]`` (one offset for both axes) or ``[B, 2]`` (default 0).
+    """
+    eid = ENV_IDS[env]
+    s = np.zeros((batch, STATE_DIM[eid]))
+    if eid == MC2D:
+        s[:, 0] = -0.5
+    elif eid == MC3D:
+        off = np.zeros((batch, 2)) if offsets is None else np.asarray(offsets, dtype=np.float64)
+        off = np.broadcast_to(off.reshape(batch, -1), (batch, 2))
+        s[:, 0] = -math.pi / 6 + off[:, 0]
+        s[:, 2] = -math.pi / 6 + off[:, 1]
+    return s
+
+
+def allocate_traces(batch: int, capacity: int, n_features: int) -> Traces:
+    """Empty sparse traces: ``feat``/``act`` ``[B, C]`` int32, ``val`` ``[B, C]`` float64, ``count`` ``[B]``
+    int64, ``pos`` ``[B, F]`` int32 filled with -1."""
+    return Traces(np.zeros((batch, capacity), np.int32), np.zeros((batch, capacity), np.int32),
+                  np.zeros((batch, capacity)), np.zeros(batch, np.int64), np.full((batch, n_features), -1, np.int32))
+
+
+@dataclass
+class FusedState:
+    """Every array the loop mutates (B trials, A actions, F features, C trace capacity)."""
+
+    state: np.ndarray  # [B, d] float64
+    action: np.ndarray  # [B] int64, the action chosen for ``state``
+    t: np.ndarray  # [B] int64, step within the episode
+    ret: np.ndarray  # [B] float64, environment return of the episode so far
+    episodes: np.ndarray  # [B] int64, finished episodes
+    cursor: np.ndarray  # [B] int64, next row of the draws chunk
+    theta: np.ndarray  # [B, A, F] float32 | float64
+    traces: Traces  # Q traces, capacity C
+    phi: np.ndarray  # [B, A, F] (dynamic PTS) or [B, 1, 1]
+    phi_traces: Traces  # Phi traces (dynamic PTS) or [B, 1]
+    psi: np.ndarray  # [B] float64, PPR reuse probability
+
+
+@dataclass(frozen=True)
+class FusedAgent:
+    """Fixed configuration of the fused loop; build it with ``FusedAgent.create``."""
+
+    env: EnvParams
+    tiles: TileParams
+    learner: LearnerParams
+    shaping: ShapingParams
+    source: SourceParams
+    ppr_decay: float | None
+    capacity: int
+
+    @property
+    def batch(self) -> int:
+        return self.env.start.shape[0]
+
+    @property
+    def n_actions(self) -> int:
+        return N_ACTIONS[self.env.env]
+
+    @classmethod
+    def create(
+        cls,
+        env: EnvName,
+        tiles: TileParams,
+        *,
+        batch: int,
+        algorithm: Algorithm,
+        alpha: float,
+        gamma: float,
+        lam: float,
+        epsilon: float,
+        threshold: float = 1e-3,
+        masspole: float = 0.1,
+        cap: int | None = None,
+        start: np.ndarray | None = None,
+        shaping: Shaping = "none",
+        beta: float = 0.0,
+        potential_scale: float = 100.0,
+        potential_dim: int = 2,
+        source_weights: np.ndarray | None = None,
+        source_tiles: TileParams | None = None,
+        mapping: Mapping | None = None,
+        ppr_decay: float | None = None,
+        corrected: bool = False,
+    ) -> FusedAgent:
+        """``shaping``: "dynamic" PTS, "static" PTS (``Phi = R_pi``) or "state" (``scale (pi - |s_dim|)``).
+        PTS and PPR need ``source_weights`` ``[B, A_src, F_src]``, ``source_tiles`` and ``mapping``;
+        ``ppr_decay`` enables PPR. ``start`` defaults to ``start_states(env, batch)``."""
+        eid = ENV_IDS[env]
+        if tiles.dim != STATE_DIM[eid]:
+            raise ValueError(f"{env} has {STATE_DIM[eid]} state dimensions, the tile coder {tiles.dim}")
+        start = start_states(env, batch) if start is None else np.ascontiguousarray(start, dtype=np.float64)
+        if start.shape != (batch, STATE_DIM[eid]):
+            raise ValueError(f"start must have shape {(batch, STATE_DIM[eid])}, got {start.shape}")
+        needs_source = shaping in ("dynamic", "static") or ppr_decay is not None
+        if needs_source:
+            if source_weights is None or source_tiles is None or mapping is None:
+                raise ValueError("PTS and PPR need source_weights, source_tiles and mapping")
+            if source_weights.shape[0] != batch or source_weights.shape[2] != source_tiles.n_features:
+                raise ValueError(f"source_weights must be [B, A_src, {source_tiles.n_features}]")
+            source = SourceParams(source_weights, source_tiles, *mapping)
+        else:
+            m = identity_mapping(1, N_ACTIONS[eid])
+            source = SourceParams(np.zeros((batch, 1, 1)), make_tiles(1, 1, [0.0], [1.0]), m.chi_dims,
+                                  m.chi_cum, np.zeros(N_ACTIONS[eid], np.int64), m.rho_a[:1], m.rho_cum[:1])
+        learner = LearnerParams(algorithm == "sarsa_lambda", float(alpha), float(gamma), float(lam),
+                                float(epsilon), float(threshold), bool(corrected))
+        capacity = trace_capacity(tiles.n_tilings, gamma, lam, threshold, tiles.n_features)
+        return cls(
+            EnvParams(eid, int(EPISODE_CAP[eid] if cap is None else cap), env_params(eid, masspole), start),
+            tiles,
+            learner,
+            ShapingParams(_SHAPING_IDS[shaping], float(beta), float(potential_scale), int(potential_dim)),
+            source,
+            None if ppr_decay is None else float(ppr_decay),
+            capacity,
+        )
+
+    def allocate(self, dtype=np.float64, q0: float = 0.0, psi0: float = 1.0) -> FusedState:
+        """Fresh state: copies at their start, weights ``q0 / n_tilings``, Phi 0, empty traces, ``psi = psi0``."""
+        b, a, f = self.batch, self.n_actions, self.tiles.n_features
+        dynamic = self.shaping.mode == SHAPING_DYNAMIC
+        return FusedState(
+            state=self.env.start.copy(),
+            action=np.zeros(b, np.int64),
+            t=np.zeros(b, np.int64),
+            ret=np.zeros(b),
+            episodes=np.zeros(b, np.int64),
+            cursor=np.zeros(b, np.int64),
+            theta=np.full((b, a, f), q0 / self.tiles.n_tilings, dtype=dtype),
+            traces=allocate_traces(b, self.capacity, f),
+            phi=np.zeros((b, a, f) if dynamic else (b, 1, 1), dtype=dtype),
+            phi_traces=allocate_traces(b, self.capacity, f) if dynamic else allocate_traces(b, 1, 1),
+            psi=np.full(b, psi0),
+        )
+
+    def initial_action(self, st: FusedState, initial_draws: np.ndarray) -> None:
+        """Write ``st.action`` = behaviour at ``st.state`` from ``initial_draws`` ``[B, 6]`` float64."""
+        self._check(st)
+        draws = _as_draws(initial_draws, (self.batch, N_DRAWS))
+        initial_action_kernel(self.tiles, self.learner, self.shaping, self.source, self.ppr_decay is not None,
+                              st.state, st.action, st.theta, st.phi, st.psi, draws)
+
+    def run_chunk(self, st: FusedState, draws: np.ndarray, max_episodes: int, steps_out: np.ndarray,
+                  returns_out: np.ndarray) -> bool:
+        """Advance every trial over rows ``st.cursor[b]:T`` of ``draws`` ``[T, B, 2, 6]`` float64 until it has
+        finished ``max_episodes`` episodes; writes episode ``i``'s steps and return to ``steps_out[b, i]``
+        (``[B, max_episodes]`` int32) and ``returns_out[b, i]`` (float64). Mutates ``st`` in place; returns
+        whether every trial is finished. Set ``st.cursor[:] = 0`` before passing the next chunk."""
+        self._check(st)
+        b = self.batch
+        draws = _as_draws(draws, (draws.shape[0], b, 2, N_DRAWS))
+        shape = (b, max_episodes)
+        if steps_out.shape != shape or steps_out.dtype != np.int32:
+            raise ValueError(f"steps_out must be int32 {shape}")
+        if returns_out.shape != shape or returns_out.dtype != np.float64:
+            raise ValueError(f"returns_out must be float64 {shape}")
+        run_chunk_kernel(self.env, self.tiles, self.learner, self.shaping, self.source, self.ppr_decay is not None,
+                         0.0 if self.ppr_decay is None else self.ppr_decay, st.state, st.action, st.t, st.ret,
+                         st.episodes, st.theta, st.traces, st.phi, st.phi_traces, st.psi, draws, st.cursor,
+                         int(max_episodes), steps_out, returns_out)
+        return bool((st.episodes >= max_episodes).all())
+
+    def _check(self, st: FusedState) -> None:
+        b, a, f = self.batch, self.n_actions, self.tiles.n_features
+        _expect("state", st.state, (b, STATE_DIM[self.env.env]), np.float64)
+        for name in ("action", "t", "episodes", "cursor"):
+            _expect(name, getattr(st, name), (b,), np.int64)
+        _expect("ret", st.ret, (b,), np.float64)
+        _expect("psi", st.psi, (b,), np.float64)
+        if st.theta.shape != (b, a, f) or st.theta.dtype not in (np.float32, np.float64):
+            raise ValueError(f"theta must be float32/float64 {(b, a, f)}, got {st.theta.dtype} {st.theta.shape}")
+        dynamic = self.shaping.mode == SHAPING_DYNAMIC
+        _check_traces("traces", st.traces, b, self.capacity, f)
+        if dynamic:
+            if st.phi.shape != (b, a, f) or st.phi.dtype not in (np.float32, np.float64):
+                raise ValueError(f"phi must be float32/float64 {(b, a, f)}")
+            _check_traces("phi_traces", st.phi_traces, b, self.capacity, f)
+        elif st.phi.ndim != 3 or st.phi.shape[0] != b:
+            raise ValueError("phi must be [B, 1, 1] (or larger) without dynamic PTS")
+
+
+def _expect(name: str, arr: np.ndarray, shape: tuple, dtype) -> None:
+    if arr.shape != shape or arr.dtype != dtype:
+        raise ValueError(f"{name} must be {np.dtype(dtype)} {shape}, got {arr.dtype} {arr.shape}")
+
+
+def _check_traces(name: str, tr: Traces, b: int, capacity: int, f: int) -> None:
+    if tr.feat.shape[0] != b or tr.feat.shape[1] < capacity:
+        raise ValueError(f"{name} need capacity >= {capacity}, got {tr.feat.shape}")
+    _expect(f"{name}.feat", tr.feat, tr.feat.shape, np.int32)
+    _expect(f"{name}.act", tr.act, tr.feat.shape, np.int32)
+    _expect(f"{name}.val", tr.val, tr.feat.shape, np.float64)
+    _expect(f"{name}.count", tr.count, (b,), np.int64)
+    _expect(f"{name}.pos", tr.pos, (b, f), np.int32)
+
+
+def _as_draws(draws: np.ndarray, shape: tuple) -> np.ndarray:
+    if draws.shape != shape or draws.dtype != np.float64:
+        raise ValueError(f"draws must be float64 {shape}, got {draws.dtype} {draws.shape}")
+    return draws

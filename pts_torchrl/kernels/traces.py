@@ -1,0 +1,93 @@
+"""Sparse replacing eligibility traces for one trial (Singh & Sutton 1996).
+
+The live traces are a list of distinct features ``feat[:count]`` with their action ``act`` and trace
+``val``, plus a position map ``pos[n_features]`` (-1 = no live trace). Because replacing sets the trace
+of ``(f, a)`` to 1 and those of ``(f, b != a)`` to 0, a feature has at most one live action, so one
+entry per feature suffices. Every operation costs O(live entries), never O(n_features):
+
+- replace at ``(x, a)``: ``e[a, f] = 1``, ``e[b, f] = 0`` for ``b != a``, for each active ``f`` of ``x``;
+- update-and-decay: ``w += step * e``; ``e <- gamma lambda e``; entries below the threshold dropped;
+- update-and-cut: ``w += step * e``; ``e <- 0`` (Watkins 1989 cut, episode end).
+"""
+from __future__ import annotations
+
+import numba as nb
+
+
+def trace_capacity(n_tilings: int, gamma: float, lam: float, threshold: float, n_features: int) -> int:
+    """Most live entries: ``n_tilings`` per step for the steps a trace of 1 survives decay, capped by ``n_features``.
+
+    A trace survives ``L`` decays while ``(gamma lambda)^L >= threshold``; the list holds ``L + 1`` steps.
+
+    >>> trace_capacity(14, 1.0, 0.95, 1e-3, 10**6)
+    1890
+    """
+    gl = gamma * lam
+    if gl <= 0.0:
+        return min(n_tilings, n_features)
+    if gl >= 1.0 or threshold <= 0.0:
+        return n_features
+    value, decays = 1.0, 0
+    while value * gl >= threshold:
+        value *= gl
+        decays += 1
+    return min(n_tilings * (decays + 1), n_features)
+
+
+@nb.njit(cache=True)
+def trace_replace(feat, act, val, pos, count, x, a):
+    """Set the traces of the active features ``x`` under action ``a`` to 1 (others' to 0); returns the count."""
+    for k in range(x.shape[0]):
+        f = x[k]
+        i = pos[f]
+        if i < 0:
+            i = count
+            count += 1
+            feat[i] = f
+            pos[f] = i
+        act[i] = a
+        val[i] = 1.0
+    return count
+
+
+@nb.njit(cache=True)
+def trace_update_decay(w, feat, act, val, pos, count, step, gl, threshold):
+    """``w[act, feat] += step * val``; ``val *= gl``; drop entries under ``threshold``; returns the count.
+
+    Walks the list from the end, so a dropped entry is replaced by one already visited.
+    """
+    for i in range(count - 1, -1, -1):
+        f = feat[i]
+        v = val[i]
+        w[act[i], f] += step * v
+        v *= gl
+        if v < threshold:
+            pos[f] = -1
+            count -= 1
+            if i != count:
+                g = feat[count]
+                feat[i] = g
+                act[i] = act[count]
+                val[i] = val[count]
+                pos[g] = i
+        else:
+            val[i] = v
+    return count
+
+
+@nb.njit(cache=True)
+def trace_update_cut(w, feat, act, val, pos, count, step):
+    """``w[act, feat] += step * val`` then clear the live list; returns 0."""
+    for i in range(count):
+        f = feat[i]
+        w[act[i], f] += step * val[i]
+        pos[f] = -1
+    return 0
+
+
+@nb.njit(cache=True)
+def trace_clear(feat, pos, count):
+    """Clear the live list (``e <- 0``); returns 0."""
+    for i in range(count):
+        pos[feat[i]] = -1
+    return 0
