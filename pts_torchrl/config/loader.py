@@ -70,7 +70,7 @@ class _Context:
         self.origins: dict[str, str] = {}
 
     def error(self, key: str, problem: str) -> ConfigError:
-        origin = next((o for k, o in self.origins.items() if key == k or key.startswith(k + ".")), None)
+        origin = next((o for k, o in self.origins.items() if key == k or key.startswith((k + ".", k + "["))), None)
         suffix = f" (set by {origin})" if origin else ""
         return ConfigError(f"{self.path}: {key or '<top level>'}: {problem}{suffix}")
 
@@ -118,8 +118,8 @@ def _check_range(ctx: _Context, key: str, value: float, spec: tuple[Any, ...]) -
     too_low = lo is not None and (value <= lo if lo_open else value < lo)
     too_high = hi is not None and (value >= hi if hi_open else value > hi)
     if too_low or too_high:
-        left = "(" if lo_open else "["
-        right = ")" if hi_open else "]"
+        left = "(" if lo_open or lo is None else "["
+        right = ")" if hi_open or hi is None else "]"
         interval = f"{left}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}{right}"
         raise ctx.error(key, f"must lie in {interval}, got {value!r}")
 
