@@ -1,0 +1,206 @@
+"""The per-episode results table ``episodes.csv``: schema, reading, writing, and curve extraction.
+
+Long form, one row per (phase, source_episodes, method, trial, episode), columns exactly
+:data:`COLUMNS`. ``phase`` is ``source`` or ``target``; ``source_episodes`` is the number of source
+episodes before transfer (``0`` or empty for the source phase); ``trial`` is the 0-based batch
+index; ``episode`` is 1-based; ``steps`` is the episode's length; ``return`` its environment return
+(never the shaped reward). See docs/results.md.
+
+Example:
+    >>> import numpy as np
+    >>> rows = curve_rows("mountain_car", "target", 25, "pts", np.full((2, 3), 400), -np.full((2, 3), 400.0))
+    >>> table = EpisodeTable.from_rows(rows)
+    >>> table.curves("target", "pts", 25).shape
+    (2, 3)
+"""
+from __future__ import annotations
+
+import csv
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+__all__ = ["COLUMNS", "EpisodeRow", "EpisodeTable", "Metric", "Phase", "ResultsError", "append_episodes",
+           "curve_rows", "read_episodes", "write_episodes"]
+
+Phase = Literal["source", "target"]
+Metric = Literal["steps", "return"]
+
+COLUMNS: tuple[str, ...] = ("experiment", "phase", "source_episodes", "method", "trial", "episode",
+                            "steps", "return")
+"""The header of ``episodes.csv``, in order."""
+
+
+class ResultsError(ValueError):
+    """A results file does not follow its schema, or the asked-for curves are not in it."""
+
+
+@dataclass(frozen=True)
+class EpisodeRow:
+    """One episode of one trial (``return_`` is the CSV column ``return``)."""
+
+    experiment: str
+    phase: Phase
+    source_episodes: int
+    method: str
+    trial: int
+    episode: int
+    steps: int
+    return_: float
+
+    def as_csv(self) -> list[str]:
+        """The row's CSV fields, in :data:`COLUMNS` order."""
+        return [self.experiment, self.phase, str(self.source_episodes), self.method, str(self.trial),
+                str(self.episode), str(self.steps), f"{self.return_:.17g}"]
+
+
+def curve_rows(experiment: str, phase: Phase, source_episodes: int, method: str, steps: np.ndarray,
+               returns: np.ndarray, *, first_trial: int = 0, first_episode: int = 1) -> list[EpisodeRow]:
+    """Rows from ``[trials, episodes]`` arrays of steps and returns (trial-major order)."""
+    steps, returns = np.asarray(steps), np.asarray(returns)
+    if steps.ndim != 2 or steps.shape != returns.shape:
+        raise ValueError(f"steps {steps.shape} and returns {returns.shape} must be equal [trials, episodes]")
+    return [EpisodeRow(experiment, phase, int(source_episodes), method, first_trial + b, first_episode + e,
+                       int(steps[b, e]), float(returns[b, e]))
+            for b in range(steps.shape[0]) for e in range(steps.shape[1])]
+
+
+def _check_row(row: EpisodeRow, where: str) -> None:
+    if row.phase not in ("source", "target"):
+        raise ResultsError(f"{where}: column 'phase' must be 'source' or 'target', got {row.phase!r}")
+    if row.phase == "source" and row.source_episodes != 0:
+        raise ResultsError(f"{where}: column 'source_episodes' must be 0 or empty for phase source")
+    if row.phase == "target" and row.source_episodes < 1:
+        raise ResultsError(f"{where}: column 'source_episodes' must be >= 1 for phase target")
+    if row.trial < 0 or row.episode < 1 or row.steps < 0:
+        raise ResultsError(f"{where}: columns 'trial' >= 0, 'episode' >= 1 and 'steps' >= 0 required")
+
+
+def _parse(fields: Sequence[str], where: str) -> EpisodeRow:
+    if len(fields) != len(COLUMNS):
+        raise ResultsError(f"{where}: expected {len(COLUMNS)} fields, got {len(fields)}")
+    values: list[object] = []
+    for name, text, kind in zip(COLUMNS, fields, (str, str, int, str, int, int, int, float)):
+        if name == "source_episodes" and text == "":
+            text = "0"
+        try:
+            values.append(kind(text))
+        except ValueError:
+            raise ResultsError(f"{where}: column {name!r} must be {kind.__name__}, got {text!r}") from None
+    row = EpisodeRow(*values)  # type: ignore[arg-type]
+    _check_row(row, where)
+    return row
+
+
+def _check_header(header: Sequence[str], path: Path) -> None:
+    if tuple(header) == COLUMNS:
+        return
+    for i, name in enumerate(header):
+        if i >= len(COLUMNS) or name != COLUMNS[i]:
+            raise ResultsError(f"{path}: bad column {name!r} at position {i + 1}; "
+                               f"expected columns {', '.join(COLUMNS)}")
+    raise ResultsError(f"{path}: missing column {COLUMNS[len(header)]!r}; expected columns {', '.join(COLUMNS)}")
+
+
+def write_episodes(path: str | Path, rows: Iterable[EpisodeRow]) -> Path:
+    """Write ``rows`` to a new ``episodes.csv`` (replacing any file there)."""
+    path = Path(path)
+    with path.open("w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(COLUMNS)
+        for row in rows:
+            _check_row(row, str(path))
+            writer.writerow(row.as_csv())
+    return path
+
+
+def append_episodes(path: str | Path, rows: Iterable[EpisodeRow]) -> Path:
+    """Append ``rows`` to ``episodes.csv``, creating it with its header; an existing header is checked."""
+    path = Path(path)
+    if not path.exists() or path.stat().st_size == 0:
+        return write_episodes(path, rows)
+    with path.open(newline="") as f:
+        _check_header(next(csv.reader(f), []), path)
+    with path.open("a", newline="") as f:
+        writer = csv.writer(f)
+        for row in rows:
+            _check_row(row, str(path))
+            writer.writerow(row.as_csv())
+    return path
+
+
+@dataclass(frozen=True, eq=False)
+class EpisodeTable:
+    """``episodes.csv`` held as numpy columns (no pandas); one entry per row."""
+
+    experiment: np.ndarray
+    phase: np.ndarray
+    source_episodes: np.ndarray
+    method: np.ndarray
+    trial: np.ndarray
+    episode: np.ndarray
+    steps: np.ndarray
+    return_: np.ndarray
+
+    @classmethod
+    def from_rows(cls, rows: Iterable[EpisodeRow]) -> EpisodeTable:
+        """Columns from rows."""
+        rows = list(rows)
+        col = lambda name, dtype: np.array([getattr(r, name) for r in rows], dtype=dtype)  # noqa: E731
+        return cls(col("experiment", object), col("phase", object), col("source_episodes", np.int64),
+                   col("method", object), col("trial", np.int64), col("episode", np.int64),
+                   col("steps", np.int64), col("return_", np.float64))
+
+    def __len__(self) -> int:
+        return len(self.trial)
+
+    def groups(self) -> list[tuple[str, Phase, int, str]]:
+        """Distinct ``(experiment, phase, source_episodes, method)``, sorted."""
+        keys = zip(self.experiment, self.phase, self.source_episodes.tolist(), self.method)
+        return sorted(set(keys))
+
+    def curves(self, phase: Phase, method: str, source_episodes: int = 0, metric: Metric = "steps", *,
+               experiment: str | None = None, allow_incomplete: bool = False) -> np.ndarray:
+        """The ``[trials, episodes]`` float array of ``metric`` for one curve, trials in id order.
+
+        Args:
+            allow_incomplete: keep only the episodes every trial has (a run still in progress);
+                otherwise missing episodes raise :class:`ResultsError`.
+        """
+        mask = (self.phase == phase) & (self.method == method) & (self.source_episodes == source_episodes)
+        if experiment is not None:
+            mask &= self.experiment == experiment
+        name = f"curve (phase={phase}, source_episodes={source_episodes}, method={method})"
+        if not mask.any():
+            raise ResultsError(f"{name}: no rows")
+        trials, t_index = np.unique(self.trial[mask], return_inverse=True)
+        episodes = self.episode[mask]
+        values = (self.steps if metric == "steps" else self.return_)[mask].astype(np.float64)
+        out = np.full((len(trials), int(episodes.max())), np.nan)
+        counts = np.zeros(out.shape, dtype=np.int64)
+        np.add.at(counts, (t_index, episodes - 1), 1)
+        if (counts > 1).any():
+            raise ResultsError(f"{name}: a (trial, episode) appears twice")
+        out[t_index, episodes - 1] = values
+        have = counts.astype(bool)
+        complete = int(np.argmin(have.all(axis=0))) if not have.all() else out.shape[1]
+        if complete < out.shape[1]:
+            if not allow_incomplete:
+                raise ResultsError(f"{name}: episode {complete + 1} is missing for some trial")
+            out = out[:, :complete]
+        return out
+
+
+def read_episodes(path: str | Path) -> EpisodeTable:
+    """Read and validate ``episodes.csv``; errors name the file, line and column."""
+    path = Path(path)
+    if not path.is_file():
+        raise ResultsError(f"{path}: results file not found")
+    with path.open(newline="") as f:
+        reader = csv.reader(f)
+        _check_header(next(reader, []), path)
+        rows = [_parse(fields, f"{path}:{line}") for line, fields in enumerate(reader, start=2) if fields]
+    return EpisodeTable.from_rows(rows)

@@ -1,0 +1,68 @@
+"""REPORT.md on a fabricated results directory: claims that clearly hold and clearly fail."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from pts_torchrl.analysis.claims import CLAIMS
+from pts_torchrl.analysis.report import evaluate_claim, write_report
+from pts_torchrl.analysis.results import EpisodeTable, curve_rows, write_episodes
+from pts_torchrl.config import dump_config, load_config
+
+CONFIGS = Path(__file__).resolve().parents[2] / "configs"
+TRIALS, EPISODES = 10, 100
+
+
+def _results_dir(tmp_path: Path) -> Path:
+    cfg = load_config(CONFIGS / "cart_pole.yaml", "quick", [f"trials={TRIALS}", f"target.episodes={EPISODES}"])
+    dump_config(cfg, tmp_path / "config.yaml")
+    (tmp_path / "versions.json").write_text(json.dumps({"torch": "2.13", "pts_torchrl": "0.1.0"}))
+    rng = np.random.default_rng(0)
+    e = np.arange(1, EPISODES + 1)
+
+    def rows(phase, k, method, mean_curve):
+        steps = np.clip(np.rint(mean_curve + rng.normal(0, 10, (TRIALS, EPISODES))), 0, 1000).astype(int)
+        return curve_rows("cart_pole", phase, k, method, steps, np.where(steps < 1000, -1.0, 0.0))
+
+    flat = np.full(EPISODES, 200.0)
+    data = rows("source", 0, "base", 100 + 2 * e)  # far below the 1000-step optimum: claim 4 holds
+    # after 25 episodes: PPR jumps ahead, PTS is best overall: claim 5 holds
+    data += rows("target", 25, "base", flat) + rows("target", 25, "ppr", np.where(e <= 10, 600.0, 250.0))
+    data += rows("target", 25, "pts", flat + 300) + rows("target", 25, "pts+ppr", flat + 100)
+    # after 100 episodes: PPR no better than base early: claim 6 fails
+    data += rows("target", 100, "base", flat) + rows("target", 100, "ppr", flat)
+    data += rows("target", 100, "pts", flat + 50) + rows("target", 100, "pts+ppr", flat)
+    write_episodes(tmp_path / "episodes.csv", data)
+    return tmp_path
+
+
+def test_report_states_holds_and_fails(tmp_path):
+    results = _results_dir(tmp_path)
+    report = write_report(results)
+    assert report == results / "REPORT.md"
+    text = report.read_text()
+    assert "| 4 | Fig. 4 | holds |" in text
+    assert "| 5 | Fig. 5 | holds |" in text
+    assert "| 6 | Fig. 6 | does not hold |" in text
+    for n in (1, 2, 3, 7, 8, 9):
+        assert f"| {n} | Fig. {n} | not run (this run is the cart_pole experiment) |" in text
+    assert "![Fig. 4: Cart Pole (source task)](fig4_cart_pole_source.png)" in text
+    assert "![Fig. 6: Heavy Cart Pole after 100 source episodes](fig6_cart_pole_target_100.png)" in text
+    assert "| trials | 10 |" in text and "| seed | 0 |" in text and "| version: torch | 2.13 |" in text
+    assert "one-sample t" in text and "Operationalisation:" in text
+    for name in ("stats.csv", "fig4_cart_pole_source.png", "fig5_cart_pole_target_25.png",
+                 "fig6_cart_pole_target_100.png"):
+        assert (results / name).is_file()
+    assert len((results / "stats.csv").read_text().splitlines()) == 1 + 2 * 3 * 6
+
+
+def test_missing_method_is_not_run(tmp_path):
+    results = _results_dir(tmp_path)
+    cfg = load_config(results / "config.yaml")
+    rows = [r for r in curve_rows("cart_pole", "target", 100, "base", np.ones((2, 5)), np.zeros((2, 5)))]
+    outcome = evaluate_claim(CLAIMS[6], EpisodeTable.from_rows(rows), cfg)
+    assert outcome == "not run (the transfer after 100 episodes lacks method(s) ppr, pts, pts+ppr)"
+    assert evaluate_claim(CLAIMS[5], EpisodeTable.from_rows(rows), cfg) == \
+        "not run (no transfer after 25 episodes in this run)"
