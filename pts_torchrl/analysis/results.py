@@ -16,6 +16,8 @@ Example:
 from __future__ import annotations
 
 import csv
+import functools
+import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -79,22 +81,6 @@ def _check_row(row: EpisodeRow, where: str) -> None:
         raise ResultsError(f"{where}: columns 'trial' >= 0, 'episode' >= 1 and 'steps' >= 0 required")
 
 
-def _parse(fields: Sequence[str], where: str) -> EpisodeRow:
-    if len(fields) != len(COLUMNS):
-        raise ResultsError(f"{where}: expected {len(COLUMNS)} fields, got {len(fields)}")
-    values: list[object] = []
-    for name, text, kind in zip(COLUMNS, fields, (str, str, int, str, int, int, int, float)):
-        if name == "source_episodes" and text == "":
-            text = "0"
-        try:
-            values.append(kind(text))
-        except ValueError:
-            raise ResultsError(f"{where}: column {name!r} must be {kind.__name__}, got {text!r}") from None
-    row = EpisodeRow(*values)  # type: ignore[arg-type]
-    _check_row(row, where)
-    return row
-
-
 def _check_header(header: Sequence[str], path: Path) -> None:
     if tuple(header) == COLUMNS:
         return
@@ -132,6 +118,14 @@ def append_episodes(path: str | Path, rows: Iterable[EpisodeRow]) -> Path:
     return path
 
 
+def _invalid_rows(table: EpisodeTable) -> np.ndarray:
+    """Mask of rows that break :func:`_check_row` (vectorised)."""
+    source = table.phase == "source"
+    target = table.phase == "target"
+    return ((~source & ~target) | (source & (table.source_episodes != 0)) | (target & (table.source_episodes < 1))
+            | (table.trial < 0) | (table.episode < 1) | (table.steps < 0))
+
+
 @dataclass(frozen=True, eq=False)
 class EpisodeTable:
     """``episodes.csv`` held as numpy columns (no pandas); one entry per row."""
@@ -157,10 +151,19 @@ class EpisodeTable:
     def __len__(self) -> int:
         return len(self.trial)
 
+    def row(self, i: int) -> EpisodeRow:
+        """Row ``i`` as an :class:`EpisodeRow`."""
+        return EpisodeRow(str(self.experiment[i]), self.phase[i], int(self.source_episodes[i]), str(self.method[i]),
+                          int(self.trial[i]), int(self.episode[i]), int(self.steps[i]), float(self.return_[i]))
+
+    @functools.cached_property
+    def _groups(self) -> tuple[tuple[str, Phase, int, str], ...]:
+        keys = zip(self.experiment, self.phase, self.source_episodes.tolist(), self.method)
+        return tuple(sorted(set(keys)))
+
     def groups(self) -> list[tuple[str, Phase, int, str]]:
         """Distinct ``(experiment, phase, source_episodes, method)``, sorted."""
-        keys = zip(self.experiment, self.phase, self.source_episodes.tolist(), self.method)
-        return sorted(set(keys))
+        return list(self._groups)
 
     def curves(self, phase: Phase, method: str, source_episodes: int = 0, metric: Metric = "steps", *,
                experiment: str | None = None, allow_incomplete: bool = False) -> np.ndarray:
@@ -194,13 +197,46 @@ class EpisodeTable:
         return out
 
 
+def _column(path: Path, name: str, texts: np.ndarray, kind: type) -> np.ndarray:
+    """One CSV column converted to ``kind``; the first bad field is reported with its line."""
+    if kind is str:
+        return texts.astype(object)
+    if name == "source_episodes":
+        texts = np.where(texts == "", "0", texts)
+    try:
+        return texts.astype(np.int64 if kind is int else np.float64)
+    except ValueError:
+        for line, text in enumerate(texts.tolist(), start=2):
+            try:
+                kind(text)
+            except ValueError:
+                raise ResultsError(f"{path}:{line}: column {name!r} must be {kind.__name__}, "
+                                   f"got {text!r}") from None
+        raise
+
+
 def read_episodes(path: str | Path) -> EpisodeTable:
     """Read and validate ``episodes.csv``; errors name the file, line and column."""
     path = Path(path)
     if not path.is_file():
         raise ResultsError(f"{path}: results file not found")
     with path.open(newline="") as f:
-        reader = csv.reader(f)
-        _check_header(next(reader, []), path)
-        rows = [_parse(fields, f"{path}:{line}") for line, fields in enumerate(reader, start=2) if fields]
-    return EpisodeTable.from_rows(rows)
+        _check_header(next(csv.reader(f), []), path)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # a header-only file: "input contained no data"
+            texts = np.loadtxt(path, dtype=str, delimiter=",", skiprows=1, ndmin=2, quotechar='"',
+                               comments=None)
+    except ValueError as exc:
+        raise ResultsError(f"{path}: {str(exc).split(';')[0]} (data rows, after the header)") from None
+    if texts.size == 0:
+        texts = np.empty((0, len(COLUMNS)), dtype=str)
+    elif texts.shape[1] != len(COLUMNS):
+        raise ResultsError(f"{path}: expected {len(COLUMNS)} fields per row, got {texts.shape[1]}")
+    kinds = (str, str, int, str, int, int, int, float)
+    table = EpisodeTable(*(_column(path, n, texts[:, i], k) for i, (n, k) in enumerate(zip(COLUMNS, kinds))))
+    bad = _invalid_rows(table)
+    if bad.any():
+        line = int(np.argmax(bad))
+        _check_row(table.row(line), f"{path}:{line + 2}")
+    return table

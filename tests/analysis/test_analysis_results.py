@@ -70,6 +70,15 @@ def test_bad_value_names_line_and_column(tmp_path):
         read_episodes(path)
 
 
+def test_wrong_field_count_and_header_only(tmp_path):
+    path = tmp_path / "episodes.csv"
+    path.write_text(",".join(COLUMNS) + "\nmc,source,,base,0,1,10,-10\nmc,source,,base,0,2,10\n")
+    with pytest.raises(ResultsError, match="episodes.csv: the number of columns changed from 8 to 7"):
+        read_episodes(path)
+    path.write_text(",".join(COLUMNS) + "\n")
+    assert len(read_episodes(path)) == 0
+
+
 def test_empty_source_episodes_reads_as_zero(tmp_path):
     path = tmp_path / "episodes.csv"
     path.write_text(",".join(COLUMNS) + "\nmc,source,,base,0,1,10,-10\n")
