@@ -31,7 +31,7 @@ import numpy as np
 
 from pts_torchrl.analysis.figures import Family
 from pts_torchrl.analysis.results import Phase
-from pts_torchrl.analysis.stats import episode_mean, one_sample_t, student_t, window_values
+from pts_torchrl.analysis.stats import TTest, episode_mean, one_sample_t, student_t, window_values
 
 __all__ = ["CLAIMS", "Check", "Claim", "ClaimContext", "ClaimResult"]
 
@@ -97,7 +97,7 @@ def _score(values: np.ndarray, ctx: ClaimContext) -> np.ndarray:
     return values if ctx.higher_is_better else -values
 
 
-def _t_text(r) -> str:
+def _t_text(r: TTest) -> str:
     return f"Student's t (df {r.df}): mean {r.mean_a:.4g} vs {r.mean_b:.4g}"
 
 
