@@ -133,7 +133,8 @@ class BatchedClassicControlEnv(EnvBase):
             )
         if action.dtype.is_floating_point or action.dtype == torch.bool:
             raise TypeError(f"action must be an integer tensor (torch.int64), got {action.dtype}")
-        if ((action < 0) | (action >= self.n_actions)).any():
+        low, high = torch.aminmax(action)
+        if low.item() < 0 or high.item() >= self.n_actions:
             bad = action[(action < 0) | (action >= self.n_actions)]
             raise ValueError(
                 f"action out of range: got {bad.unique().tolist()}, "
@@ -164,6 +165,23 @@ class BatchedClassicControlEnv(EnvBase):
             batch_size=self.batch_size,
             device=self.device,
         )
+
+    def maybe_reset(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """Resets, in place, the copies whose ``"done"`` is set; the others are left as they are.
+
+        The same result as ``EnvBase.maybe_reset`` on the env's own keys (``"observation"``,
+        ``"step_count"`` and the done flags) without its generic ``reset`` machinery, which costs more
+        than the step itself when some copy ends its episode at almost every step (Cart Pole). Other
+        keys are left untouched, where the generic path fills them with zeros for the reset copies.
+        """
+        done = tensordict.get("done")
+        if not done.any():
+            return tensordict
+        tensordict.set("observation", torch.where(done, self._start_states(), tensordict.get("observation")))
+        tensordict.set("step_count", tensordict.get("step_count").masked_fill(done, 0))
+        for key in ("terminated", "truncated", "done"):
+            tensordict.set(key, self._bool_zeros.clone())
+        return tensordict
 
     def _reset(self, tensordict: TensorDictBase | None, **kwargs) -> TensorDictBase:
         # Start states for every copy; with a partial "_reset" mask EnvBase.reset keeps the old

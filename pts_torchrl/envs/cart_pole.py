@@ -87,7 +87,7 @@ def cart_pole_step(state: Tensor, action: Tensor, params: CartPoleParams) -> tup
     k = _constants(params, state.dtype, state.device)
     _, xdot, th, thdot = state.unbind(-1)
     cos, sin = torch.cos(th), torch.sin(th)
-    temp = torch.addcmul(k.force_over_mass[action], thdot.square(), sin, value=k.pml_over_mass)
+    temp = torch.addcmul(torch.take(k.force_over_mass, action), thdot.square(), sin, value=k.pml_over_mass)
     numerator = torch.addcmul(params.gravity * sin, cos, temp, value=-1.0)
     thacc = numerator / torch.addcmul(k.four_thirds_length, cos, cos, value=-k.length_mp_over_mass)
     xacc = torch.addcmul(temp, thacc, cos, value=-k.pml_over_mass)

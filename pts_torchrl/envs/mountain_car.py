@@ -53,7 +53,7 @@ def mountain_car_step(
         ``(next_state [*B, 2], reward [*B] = -1, terminated [*B] bool = x' >= 0.5)``.
     """
     x, v = state[..., 0], state[..., 1]
-    force = _force_table(params, state.dtype, state.device)[action]
+    force = torch.take(_force_table(params, state.dtype, state.device), action)
     v = torch.clamp(v + (force + torch.cos(3 * x) * -params.gravity), -params.max_speed, params.max_speed)
     x = torch.clamp(x + v, params.min_position, params.max_position)
     v = torch.where(x <= params.min_position, v.clamp(min=0.0), v)

@@ -57,7 +57,7 @@ def mountain_car_3d_step(
         ``(next_state [*B, 4], reward [*B] = -1, terminated [*B] bool = x' >= 0.5 and y' >= 0.5)``.
     """
     pos, vel = state[..., 0::2], state[..., 1::2]
-    force = _force_table(params, state.dtype, state.device)[action]
+    force = _force_table(params, state.dtype, state.device).index_select(0, action.reshape(-1)).view(*action.shape, 2)
     vel = torch.clamp(vel + (force + torch.cos(3 * pos) * -params.gravity), -params.max_speed, params.max_speed)
     pos = torch.clamp(pos + vel, params.min_position, params.max_position)
     vel = torch.where(pos <= params.min_position, vel.clamp(min=0.0), vel)

@@ -7,6 +7,7 @@ import math
 import pytest
 import torch
 from tensordict import TensorDict
+from torchrl.envs import EnvBase
 from torchrl.envs.utils import check_env_specs
 
 from pts_torchrl.envs import CartPoleEnv, MountainCar3DEnv, MountainCarEnv, cart_pole_start, mountain_car_start
@@ -123,6 +124,27 @@ def test_step_and_maybe_reset_resets_done_copies_only(name):
         assert (td_["step_count"][done] == 0).all()
         assert torch.equal(td_["observation"][~done], td["next", "observation"][~done])
         assert not td_["done"].any()
+
+
+@pytest.mark.parametrize("name", ENVS)
+def test_maybe_reset_equals_the_generic_envbase_path(name):
+    envs = [make(name, batch_size=6, seed=5, start="uniform", max_episode_steps=3) for _ in range(2)]
+    tds = [env.reset() for env in envs]
+    for env, td in zip(envs, tds):
+        # desynchronise the copies: restart three of them after one step
+        td = env.step(td.set("action", torch.ones(6, dtype=torch.int64)))["next"]
+        tds[envs.index(env)] = env.reset(td.set("_reset", torch.tensor([True, False] * 3).unsqueeze(-1)))
+    keys = ["observation", "step_count", "terminated", "truncated", "done"]
+    steps_with_resets = 0
+    for _ in range(7):
+        action = torch.ones(6, dtype=torch.int64)
+        nxt = [env.step(td.set("action", action)).get("next").clone() for env, td in zip(envs, tds)]
+        steps_with_resets += int(nxt[0]["done"].any())
+        fast = envs[0].maybe_reset(nxt[0])
+        generic = EnvBase.maybe_reset(envs[1], nxt[1])
+        assert (fast.select(*keys) == generic.select(*keys)).all()
+        tds = [fast, generic]
+    assert steps_with_resets >= 4
 
 
 @pytest.mark.parametrize("name", ENVS)
