@@ -151,8 +151,8 @@ class BatchedClassicControlEnv(EnvBase):
             truncated = self._bool_zeros.clone()
             done = terminated
         else:
-            truncated = (step_count >= self.max_episode_steps) & ~terminated
-            done = terminated | truncated
+            done = terminated | (step_count >= self.max_episode_steps)
+            truncated = done ^ terminated  # the cap, unless the episode terminated on this very step
         return TensorDict._new_unsafe(
             {
                 "observation": state,
