@@ -11,7 +11,9 @@ Three paths per env and batch size B, each counted in env-steps (B per batched c
 
 Actions are drawn in advance (64 batches, cycled). ``resets/step`` is the fraction of env-steps that
 end an episode (Mountain Car under random actions almost never ends within the 5000-step cap; Cart
-Pole ends every ~20 steps), which is what separates ``envbase`` between the envs.
+Pole ends every ~20 steps), which is what separates ``envbase`` between the envs. Each number is
+the best of ``--repeats`` spans of ``--seconds`` (wall clock); on a shared machine compare ratios
+within one run.
 
     python benchmarks/envs.py                 # a table
     python benchmarks/envs.py --json          # one JSON object per line
@@ -43,29 +45,36 @@ ENVS: dict[str, tuple[Callable[..., object], dict, Callable]] = {
 }
 
 
-def timed(call: Callable[[int], int], seconds: float) -> tuple[float, float]:
-    """Runs ``call(i)`` for at least ``seconds`` after a warm-up; returns (calls/s, episode ends/call)."""
+def timed(call: Callable[[int], int], seconds: float, repeats: int) -> tuple[float, float]:
+    """Runs ``call(i)`` for ``repeats`` spans of at least ``seconds`` after a warm-up.
+
+    Returns the best span's calls/s (the least disturbed by other processes) and the episode ends per
+    call over all spans.
+    """
     for i in range(50):
         call(i)
-    n, ends, start = 0, 0, time.perf_counter()
-    while (elapsed := time.perf_counter() - start) < seconds:
-        for _ in range(100):
-            ends += call(n)
-            n += 1
-    return n / elapsed, ends / n
+    best, n, ends = 0.0, 0, 0
+    for _ in range(repeats):
+        n0, start = n, time.perf_counter()
+        while (elapsed := time.perf_counter() - start) < seconds:
+            for _ in range(100):
+                ends += call(n)
+                n += 1
+        best = max(best, (n - n0) / elapsed)
+    return best, ends / n
 
 
-def bench_envbase(env, actions: list[torch.Tensor], seconds: float) -> tuple[float, float]:
+def bench_envbase(env, actions: list[torch.Tensor], seconds: float, repeats: int) -> tuple[float, float]:
     state = {"td": env.reset()}
 
     def call(i: int) -> int:
         td, state["td"] = env.step_and_maybe_reset(state["td"].set("action", actions[i % len(actions)]))
         return 0 if i < 50 else int(td.get(("next", "done")).sum())
 
-    return timed(call, seconds)
+    return timed(call, seconds, repeats)
 
 
-def bench_pure_loop(env, step_fn, actions: list[torch.Tensor], seconds: float) -> tuple[float, float]:
+def bench_pure_loop(env, step_fn, actions: list[torch.Tensor], seconds: float, repeats: int) -> tuple[float, float]:
     params, cap = env.params, env.max_episode_steps
     start = env.reset()["observation"]
     state = {"s": start.clone(), "t": torch.zeros(env.batch_size, dtype=torch.int64)}
@@ -78,24 +87,25 @@ def bench_pure_loop(env, step_fn, actions: list[torch.Tensor], seconds: float) -
         state["t"] = torch.where(done, 0, t)
         return 0 if i < 50 else int(done.sum())
 
-    return timed(call, seconds)
+    return timed(call, seconds, repeats)
 
 
-def bench_pure_step(env, step_fn, actions: list[torch.Tensor], seconds: float) -> tuple[float, float]:
+def bench_pure_step(env, step_fn, actions: list[torch.Tensor], seconds: float, repeats: int) -> tuple[float, float]:
     params, s = env.params, env.reset()["observation"]
 
     def call(i: int) -> int:
         step_fn(s, actions[i % len(actions)], params)
         return 0
 
-    return timed(call, seconds)
+    return timed(call, seconds, repeats)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batch-sizes", type=int, nargs="+", default=[1, 100, 1000])
     parser.add_argument("--envs", nargs="+", choices=list(ENVS), default=list(ENVS))
-    parser.add_argument("--seconds", type=float, default=1.0, help="time per measurement")
+    parser.add_argument("--seconds", type=float, default=0.5, help="time per measurement span")
+    parser.add_argument("--repeats", type=int, default=3, help="spans per measurement; the best is reported")
     parser.add_argument("--threads", type=int, default=None, help="torch intra-op threads (default: torch's)")
     parser.add_argument("--json", action="store_true", help="one JSON object per line")
     args = parser.parse_args()
@@ -111,9 +121,9 @@ def main() -> None:
             g = torch.Generator().manual_seed(0)
             actions = [torch.randint(0, env.n_actions, (batch_size,), generator=g) for _ in range(64)]
             runs = {
-                "envbase": bench_envbase(env, actions, args.seconds),
-                "pure_loop": bench_pure_loop(env, step_fn, actions, args.seconds),
-                "pure_step": bench_pure_step(env, step_fn, actions, args.seconds),
+                "envbase": bench_envbase(env, actions, args.seconds, args.repeats),
+                "pure_loop": bench_pure_loop(env, step_fn, actions, args.seconds, args.repeats),
+                "pure_step": bench_pure_step(env, step_fn, actions, args.seconds, args.repeats),
             }
             for path, (calls, ends) in runs.items():
                 row = {

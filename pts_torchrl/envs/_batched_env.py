@@ -101,7 +101,6 @@ class BatchedClassicControlEnv(EnvBase):
             truncated=Categorical(2, shape=(*shape, 1), dtype=torch.bool, **kw),
             shape=shape,
         )
-        self._bool_zeros = torch.zeros((*shape, 1), dtype=torch.bool, device=self.device)
 
     @abc.abstractmethod
     def _physics(self, state: Tensor, action: Tensor) -> tuple[Tensor, Tensor, Tensor]:
@@ -148,7 +147,7 @@ class BatchedClassicControlEnv(EnvBase):
         step_count = tensordict.get("step_count") + 1
         terminated = terminated.unsqueeze(-1)
         if self.max_episode_steps is None:
-            truncated = self._bool_zeros.clone()
+            truncated = torch.zeros_like(terminated)
             done = terminated
         else:
             done = terminated | (step_count >= self.max_episode_steps)
@@ -180,19 +179,20 @@ class BatchedClassicControlEnv(EnvBase):
         tensordict.set("observation", torch.where(done, self._start_states(), tensordict.get("observation")))
         tensordict.set("step_count", tensordict.get("step_count").masked_fill(done, 0))
         for key in ("terminated", "truncated", "done"):
-            tensordict.set(key, self._bool_zeros.clone())
+            tensordict.set(key, torch.zeros_like(done))
         return tensordict
 
     def _reset(self, tensordict: TensorDictBase | None, **kwargs) -> TensorDictBase:
         # Start states for every copy; with a partial "_reset" mask EnvBase.reset keeps the old
         # values of the copies that are not reset.
+        shape, device = (*self.batch_size, 1), self.device
         return TensorDict._new_unsafe(
             {
                 "observation": self._start_states(),
-                "step_count": torch.zeros((*self.batch_size, 1), dtype=torch.int64, device=self.device),
-                "terminated": self._bool_zeros.clone(),
-                "truncated": self._bool_zeros.clone(),
-                "done": self._bool_zeros.clone(),
+                "step_count": torch.zeros(shape, dtype=torch.int64, device=device),
+                "terminated": torch.zeros(shape, dtype=torch.bool, device=device),
+                "truncated": torch.zeros(shape, dtype=torch.bool, device=device),
+                "done": torch.zeros(shape, dtype=torch.bool, device=device),
             },
             batch_size=self.batch_size,
             device=self.device,

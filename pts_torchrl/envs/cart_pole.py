@@ -1,5 +1,8 @@
 """Cart Pole and Heavy Cart Pole (Barto, Sutton & Anderson 1983), batched and torch-native.
 
+Reference: A. Barto, R. Sutton & C. Anderson, "Neuronlike adaptive elements that can solve difficult
+learning control problems", IEEE Trans. Systems, Man, and Cybernetics 13(5), 1983.
+
 The physics as the paper's authors used them: Euler integration without friction, velocities
 clipped to +-6. They equal gymnasium's ``CartPole-v1`` (``euler``) with the pole mass changed, up to
 the velocity clip; the reward, the start and the episode cap differ. Heavy Cart Pole is
@@ -47,7 +50,7 @@ class _Constants(NamedTuple):
     length_mp_over_mass: float  # l m_p / (m_c + m_p)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _constants(params: CartPoleParams, dtype: torch.dtype, device: torch.device) -> _Constants:
     total_mass = params.cart_mass + params.pole_mass
     inf, v = math.inf, params.max_speed

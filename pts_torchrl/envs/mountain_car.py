@@ -1,4 +1,7 @@
-"""Mountain Car 2D (Moore 1990; Sutton & Barto 1998, section 8.2), batched and torch-native.
+"""Mountain Car 2D (Moore 1990; Sutton & Barto 1998, Example 8.2), batched and torch-native.
+
+References: A. Moore, *Efficient memory-based learning for robot control*, PhD thesis, Cambridge 1990;
+R. Sutton & A. Barto, *Reinforcement Learning: An Introduction*, MIT Press 1998, Example 8.2.
 
 The source task of the paper's Mountain Car experiments; the dynamics equal gymnasium's
 ``MountainCar-v0`` without its 200-step ``TimeLimit``.
@@ -30,7 +33,7 @@ class MountainCarParams:
     uniform_start_high: float = -0.4
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _force_table(params: MountainCarParams, dtype: torch.dtype, device: torch.device) -> Tensor:
     # (action - 1) * force for the actions 0 Left, 1 Neutral, 2 Right
     return torch.tensor([-params.force, 0.0, params.force], dtype=dtype, device=device)
@@ -84,7 +87,7 @@ def mountain_car_start(
 
 
 class MountainCarEnv(BatchedClassicControlEnv):
-    """Mountain Car 2D: drive an under-powered car up the right hill (Sutton & Barto 1998, section 8.2).
+    """Mountain Car 2D: drive an under-powered car up the right hill (Sutton & Barto 1998, Ex. 8.2).
 
     ``batch_size`` independent copies in one TorchRL ``EnvBase``; each copy resets on its own.
 

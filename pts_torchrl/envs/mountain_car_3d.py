@@ -1,5 +1,8 @@
 """Mountain Car 3D (Taylor, Kuhlmann & Stone 2008, RL-Library version), batched and torch-native.
 
+Reference: M. Taylor, G. Kuhlmann & P. Stone, "Autonomous transfer for reinforcement learning",
+AAMAS 2008, as implemented in the RL-Library (the version SPEC section 2 names).
+
 The target task of the paper's Mountain Car experiments: the car drives on a 2D surface, each axis
 following the 2D Mountain Car law with its own position, and must reach the corner ``x, y >= 0.5``.
 """
@@ -32,7 +35,7 @@ class MountainCar3DParams:
     uniform_start_high: float = 0.4
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _force_table(params: MountainCar3DParams, dtype: torch.dtype, device: torch.device) -> Tensor:
     # (force_x, force_y) for the actions 0 Neutral, 1 West, 2 East, 3 South, 4 North
     f = params.force

@@ -10,8 +10,16 @@ from tensordict import TensorDict
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import check_env_specs
 
-from pts_torchrl.envs import CartPoleEnv, MountainCar3DEnv, MountainCarEnv, cart_pole_start, mountain_car_start
-from pts_torchrl.envs import cart_pole, mountain_car, mountain_car_3d
+from pts_torchrl.envs import (
+    CartPoleEnv,
+    MountainCar3DEnv,
+    MountainCarEnv,
+    cart_pole,
+    cart_pole_start,
+    mountain_car,
+    mountain_car_3d,
+    mountain_car_start,
+)
 
 ENVS = {
     "mountain_car": (MountainCarEnv, {}),

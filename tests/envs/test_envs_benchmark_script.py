@@ -10,7 +10,8 @@ SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "envs.py"
 
 
 def test_benchmark_script_prints_one_json_object_per_measurement(monkeypatch, capsys):
-    argv = [str(SCRIPT), "--json", "--seconds", "0.01", "--batch-sizes", "1", "3", "--envs", "mountain_car", "cart_pole"]
+    argv = [str(SCRIPT), "--json", "--seconds", "0.01", "--repeats", "1", "--batch-sizes", "1", "3"]
+    argv += ["--envs", "mountain_car", "cart_pole"]
     monkeypatch.setattr(sys, "argv", argv)
     runpy.run_path(str(SCRIPT), run_name="__main__")
     rows = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
