@@ -78,6 +78,9 @@ def cart_pole_step(state: Tensor, action: Tensor, params: CartPoleParams) -> tup
         xacc = temp - m_p l thacc cos th / m
         (x, xdot, th, thdot) += tau (xdot, xacc, thdot, thacc), then xdot, thdot clipped to +-6
 
+    The constants are folded ahead (``F / m``, ``m_p l / m``, ...) and the products fused
+    (``addcmul``), so the result equals gymnasium's to rounding, not bit for bit.
+
     Args:
         state: ``[*B, 4]`` states ``(x, xdot, th, thdot)``.
         action: ``[*B]`` int64 in ``{0 push left, 1 push right}``; not range-checked here.

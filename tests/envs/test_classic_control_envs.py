@@ -18,6 +18,7 @@ from pts_torchrl.envs import (
     cart_pole_start,
     mountain_car,
     mountain_car_3d,
+    mountain_car_3d_start,
     mountain_car_start,
 )
 
@@ -251,6 +252,8 @@ def test_start_functions_reject_unknown_start():
         mountain_car_start((2,), mountain_car.MountainCarParams(), start="gaussian")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="unknown start"):
         cart_pole_start((2,), cart_pole.CartPoleParams(), start="gaussian")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="unknown start"):
+        mountain_car_3d_start(torch.zeros(2), mountain_car_3d.MountainCar3DParams(), start="gaussian")  # type: ignore[arg-type]
 
 
 def test_bad_dtype_and_cap():
