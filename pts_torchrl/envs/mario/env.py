@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-from typing import Sequence
+from typing import Literal, Sequence
 
 import torch
 from tensordict import TensorDict, TensorDictBase
@@ -20,6 +20,7 @@ from pts_torchrl.envs.mario.physics import (
     mario_reset,
     mario_step,
 )
+from pts_torchrl.envs.mario.physics_numba import mario_step_inplace
 
 _FLAGS = ("can_jump", "on_ground", "facing_right", "can_shoot")
 
@@ -63,8 +64,12 @@ class MarioEnv(EnvBase):
     False. Copies reset on their own through TorchRL's ``"_reset"`` mask.
 
     The game is deterministic: ``seed`` is accepted for the EnvBase contract and changes nothing.
-    The full state lives in the env (``env.state``, a :class:`MarioState`); the pure step is
-    :func:`~pts_torchrl.envs.mario.physics.mario_step`.
+    The full state lives in the env (``env.state``, a :class:`MarioState`). ``backend`` picks the
+    step: ``"torch"`` the pure tensor step :func:`~pts_torchrl.envs.mario.physics.mario_step` (any
+    device), ``"numba"`` the equal compiled kernel
+    :func:`~pts_torchrl.envs.mario.physics_numba.mario_step_inplace` (CPU; several times faster),
+    ``"auto"`` numba on CPU, torch elsewhere. ``level`` replaces the generated level (tests use
+    small ASCII levels).
 
     Example:
         >>> import torch
@@ -92,6 +97,7 @@ class MarioEnv(EnvBase):
         time_limit: int = 3000,
         params: MarioParams | None = None,
         level: MarioLevel | None = None,
+        backend: Literal["auto", "torch", "numba"] = "auto",
     ) -> None:
         size = torch.Size([batch_size] if isinstance(batch_size, int) else batch_size)
         if len(size) != 1:
@@ -101,7 +107,12 @@ class MarioEnv(EnvBase):
         self.level = level if level is not None else generate_level(level_seed, difficulty, level_length, gaps, enemies)
         self.level_tensors = level_tensors(self.level, self.params, self.device)
         self._initial = mario_initial_state(self.level_tensors, self.params, size[0])
-        self.state: MarioState = self._initial
+        self.state: MarioState = self._fresh()
+        if backend == "auto":
+            backend = "numba" if self.device.type == "cpu" else "torch"
+        if backend == "numba" and self.device.type != "cpu":
+            raise ValueError("the numba backend runs on CPU only")
+        self.backend = backend
         self._make_spec()
         if seed is not None:
             self.set_seed(seed)
@@ -123,6 +134,9 @@ class MarioEnv(EnvBase):
             done=done.clone(), terminated=done.clone(), truncated=done.clone(), shape=b
         )
 
+    def _fresh(self) -> MarioState:
+        return MarioState(*(t.clone() for t in self._initial))
+
     def _observation(self) -> dict[str, torch.Tensor]:
         return mario_observe(self.state, self.params)
 
@@ -131,7 +145,7 @@ class MarioEnv(EnvBase):
             mask = tensordict["_reset"].reshape(self.batch_size)
             self.state = mario_reset(self.state, self._initial, mask)
         else:
-            self.state = self._initial
+            self.state = self._fresh()
         no = torch.zeros((*self.batch_size, 1), dtype=torch.bool, device=self.device)
         return TensorDict(
             {**self._observation(), "done": no, "terminated": no.clone(), "truncated": no.clone()},
@@ -140,9 +154,11 @@ class MarioEnv(EnvBase):
         )
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        self.state, reward, terminated = mario_step(
-            self.level_tensors, self.state, tensordict["action"], self.params
-        )
+        action = tensordict["action"]
+        if self.backend == "numba":
+            reward, terminated = mario_step_inplace(self.level_tensors, self.state, action, self.params)
+        else:
+            self.state, reward, terminated = mario_step(self.level_tensors, self.state, action, self.params)
         term = terminated[:, None]
         return TensorDict(
             {

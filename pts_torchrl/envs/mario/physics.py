@@ -340,7 +340,8 @@ def mario_observe(state: MarioState, params: MarioParams) -> dict[str, torch.Ten
     ``can_shoot`` (fire mode, speed key released, fewer than ``max_fireballs`` fireballs),
     ``enemy_offset`` ``[B, 2]`` float32 pixels (dx, dy) = closest live awake enemy minus Mario
     (bottom centres, y down; Euclidean distance), ``NO_ENEMY`` in both when there is none,
-    ``mario_pos`` ``[B, 2]``, ``mode`` int64.
+    ``mario_pos`` ``[B, 2]``, ``mode`` int64. The tensors never alias the state's (the numba step
+    writes the state in place).
     """
     f0 = state.x.shape[1] - params.max_fireballs
     dx = state.x[:, 1:f0] - state.x[:, :1]
@@ -352,13 +353,13 @@ def mario_observe(state: MarioState, params: MarioParams) -> dict[str, torch.Ten
     offset = torch.where(live.any(1, keepdim=True), offset, NO_ENEMY)
     n_fire = state.alive[:, f0:].sum(1)
     return {
-        "can_jump": state.may_jump,
-        "on_ground": state.on_ground[:, 0],
+        "can_jump": state.may_jump.clone(),
+        "on_ground": state.on_ground[:, 0].clone(),
         "facing_right": state.facing[:, 0] > 0,
         "can_shoot": state.can_shoot & (state.mode == FIRE) & (n_fire < params.max_fireballs),
         "enemy_offset": offset,
         "mario_pos": torch.stack([state.x[:, 0], state.y[:, 0]], 1),
-        "mode": state.mode,
+        "mode": state.mode.clone(),
     }
 
 

@@ -33,6 +33,7 @@ class Scene:
         return rewards, terms
 
 
-@pytest.fixture
-def scene():
-    return Scene
+@pytest.fixture(params=["torch", "numba"])
+def scene(request):
+    """Scenes run on both backends."""
+    return lambda rows, **kwargs: Scene(rows, backend=request.param, **kwargs)
