@@ -110,6 +110,19 @@ class BatchedClassicControlEnv(EnvBase):
     def _start_states(self) -> Tensor:
         """Start states ``[*B, d]`` for every copy, drawn from ``self._generator`` if random."""
 
+    def physics(self, state: Tensor, action: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+        """The pure dynamics without TensorDict overhead (for fast loops): ``(next_state, reward, terminated)``."""
+        return self._physics(state, action)
+
+    def start_states(self) -> Tensor:
+        """Fresh start states ``[*B, d]`` of every copy (random ones drawn from :attr:`generator`)."""
+        return self._start_states()
+
+    @property
+    def generator(self) -> torch.Generator:
+        """The environment's random generator (seeded by ``seed``)."""
+        return self._generator
+
     def _set_seed(self, seed: int | None) -> None:
         if seed is None:
             self._generator.seed()

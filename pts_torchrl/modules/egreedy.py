@@ -88,6 +88,13 @@ class EpsilonGreedy(TensorDictModuleBase):
         self.generator = generator
         self.register_buffer("epsilon", torch.tensor(float(epsilon), dtype=torch.float64))
 
+    def select(self, action_value: torch.Tensor, observation: torch.Tensor, draws: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Action and greedy flag ``[B]`` (the behaviour interface shared with :class:`PolicyReuse`)."""
+        return epsilon_greedy(action_value, draws, self.epsilon)
+
+    def end_episodes(self, mask: torch.Tensor) -> None:
+        """Nothing to anneal at an episode's end (epsilon is constant in the paper)."""
+
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         action_value = tensordict.get(self.action_value_key)
         draws = tensordict.get(self.draws_key, None)

@@ -1,0 +1,122 @@
+"""Inter-task mappings (Taylor, Stone & Liu 2007): chi_S, chi_A (target -> source) and rho_A (source -> target).
+
+A mapping may be ambiguous: a list of alternatives with probabilities. PTS averages over the
+state alternatives; PPR samples one alternative of each.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import torch
+
+StateMap = Callable[[torch.Tensor], torch.Tensor]
+
+
+def select_dims(dims: Sequence[int]) -> StateMap:
+    """A state map that keeps the observation dimensions ``dims`` (in that order)."""
+    index = list(dims)
+
+    def state_map(observation: torch.Tensor) -> torch.Tensor:
+        return observation[..., index]
+
+    state_map.dims = tuple(index)  # type: ignore[attr-defined]
+    return state_map
+
+
+def pick_alternative(cumulative: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+    """Index of the first alternative with ``u < cumulative[i]`` (``cumulative`` ``[..., n]``, last = 1)."""
+    return (u[..., None] >= cumulative).sum(-1).clamp_(max=cumulative.shape[-1] - 1)
+
+
+def _cumulative(probabilities: torch.Tensor, what: str) -> torch.Tensor:
+    if bool((probabilities < 0).any()) or not torch.allclose(probabilities.sum(-1), torch.ones((), dtype=torch.float64)):
+        raise ValueError(f"{what} probabilities must be >= 0 and sum to 1 per row, got {probabilities.tolist()}")
+    cumulative = probabilities.cumsum(-1)
+    cumulative[..., -1] = 1.0
+    return cumulative
+
+
+@dataclass(frozen=True)
+class InterTaskMapping:
+    """Mappings between a target task and a source task.
+
+    Args:
+        state_maps: chi_S alternatives, each mapping target observations ``[B, d_t]`` to source
+            observations ``[B, d_s]``; ``state_probabilities`` their probabilities.
+        action_map: chi_A, ``[n_target_actions]`` int64: the source action of each target action.
+        reuse_actions: rho_A, ``[n_source_actions, n_alt]``: target alternatives of each source action,
+            with ``reuse_probabilities`` of the same shape (rows sum to 1).
+
+    Example:
+        >>> m = mountain_car_3d_to_2d()
+        >>> m.action_map.tolist()
+        [1, 0, 2, 0, 2]
+        >>> len(m.state_maps), m.reuse_actions[0].tolist()
+        (2, [1, 3])
+    """
+
+    state_maps: tuple[StateMap, ...]
+    state_probabilities: torch.Tensor
+    action_map: torch.Tensor
+    reuse_actions: torch.Tensor
+    reuse_probabilities: torch.Tensor
+
+    def __post_init__(self) -> None:
+        if len(self.state_maps) != self.state_probabilities.shape[-1]:
+            raise ValueError("one probability per state-mapping alternative is needed")
+        if self.reuse_actions.shape != self.reuse_probabilities.shape:
+            raise ValueError("reuse_actions and reuse_probabilities must have the same shape [n_source_actions, n_alt]")
+        object.__setattr__(self, "state_cumulative", _cumulative(self.state_probabilities, "state-mapping"))
+        object.__setattr__(self, "reuse_cumulative", _cumulative(self.reuse_probabilities, "rho_A"))
+
+    @property
+    def n_target_actions(self) -> int:
+        return self.action_map.shape[0]
+
+    @property
+    def n_source_actions(self) -> int:
+        return self.reuse_actions.shape[0]
+
+    def sample_state(self, observation: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+        """One chi_S alternative per trial, chosen with uniforms ``u`` ``[B]``."""
+        choice = pick_alternative(self.state_cumulative, u)
+        mapped = torch.stack([state_map(observation) for state_map in self.state_maps])
+        return mapped[choice, torch.arange(observation.shape[0])]
+
+    def reuse_action(self, source_action: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+        """rho_A of source actions ``[B]``, ambiguous ones sampled with uniforms ``u`` ``[B]``."""
+        choice = pick_alternative(self.reuse_cumulative[source_action], u)
+        return self.reuse_actions[source_action, choice]
+
+
+def _tensor(values, dtype) -> torch.Tensor:
+    return torch.as_tensor(values, dtype=dtype)
+
+
+def identity_mapping(n_actions: int) -> InterTaskMapping:
+    """Source and target share states and actions (Cart Pole -> Heavy Cart Pole)."""
+    return InterTaskMapping(
+        state_maps=(lambda observation: observation,),
+        state_probabilities=_tensor([1.0], torch.float64),
+        action_map=torch.arange(n_actions),
+        reuse_actions=torch.arange(n_actions)[:, None],
+        reuse_probabilities=torch.ones(n_actions, 1, dtype=torch.float64),
+    )
+
+
+def mountain_car_3d_to_2d() -> InterTaskMapping:
+    """Mountain Car 3D (target) -> 2D (source), Brys et al. 2015 section 4.1.
+
+    chi_S: ``(x, v_x, y, v_y) -> (x, v_x)`` or ``(y, v_y)``, 1/2 each. chi_A: Neutral -> Neutral,
+    West, South -> Left, East, North -> Right. rho_A: Left -> West or South, Right -> East or North
+    (1/2 each), Neutral -> Neutral. (2D actions: 0 Left, 1 Neutral, 2 Right; 3D: 0 Neutral, 1 West,
+    2 East, 3 South, 4 North.)
+    """
+    return InterTaskMapping(
+        state_maps=(select_dims([0, 1]), select_dims([2, 3])),
+        state_probabilities=_tensor([0.5, 0.5], torch.float64),
+        action_map=_tensor([1, 0, 2, 0, 2], torch.int64),
+        reuse_actions=_tensor([[1, 3], [0, 0], [2, 4]], torch.int64),
+        reuse_probabilities=_tensor([[0.5, 0.5], [1.0, 0.0], [0.5, 0.5]], torch.float64),
+    )

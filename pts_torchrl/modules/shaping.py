@@ -1,0 +1,130 @@
+"""Policy Transfer using reward Shaping (PTS; Brys, Harutyunyan, Taylor & Nowe 2015)."""
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+
+from pts_torchrl.learners.td_lambda import TDLambda
+from pts_torchrl.modules.linear_q import LinearQ
+from pts_torchrl.modules.mappings import InterTaskMapping
+from pts_torchrl.modules.source_policy import SourcePolicy
+from pts_torchrl.modules.transition import Transition
+
+
+class PolicyTransferShaping(TensorDictModuleBase):
+    """Dynamic potential-based shaping that expresses a transferred policy (Harutyunyan et al. 2015).
+
+    The secondary reward is the source policy's agreement with the target action,
+    ``R_pi(s, a) = sum_i p_i pi_src(chi_S,i(s), chi_A(a))``. A secondary value function Phi
+    (a :class:`LinearQ` over the learner's features, starting at 0) is learned on-policy by
+    SARSA(lambda) with step size ``beta`` on ``-R_pi``; the learner receives
+
+        ``F = gamma Phi_{t+1}(s', a') - Phi_t(s, a)``  (``F = -Phi_t(s, a)`` at a terminal ``s'``),
+
+    which equals ``R_pi`` in expectation once Phi has converged, and preserves the optimal policy
+    (Devlin & Kudenko 2012; Wiewiora et al. 2003). Order of one step: read ``Phi_t(s, a)``; update Phi
+    on ``(s, a, -R_pi, s', a')``; compute F with the updated Phi. ``static=True`` uses the fixed
+    potential ``Phi = R_pi`` (the paper's Eq. 2). The Q head of the learner can be anything: only the
+    features, actions and observations of the transition are read.
+
+    In a tensordict: reads ``"features"``, ``"action"``, ``"observation"``, ``("next", "features")``,
+    ``("next", "action")``, ``("next", "observation")``, ``("next", "terminated")``,
+    ``("next", "done")``; writes ``("next", "shaping")``.
+
+    Example:
+        >>> import torch
+        >>> from pts_torchrl.modules import CallableSourcePolicy, identity_mapping
+        >>> source = CallableSourcePolicy(lambda obs: torch.tensor([[0.0, 1.0]]).expand(obs.shape[0], 2), 2)
+        >>> pts = PolicyTransferShaping(source, identity_mapping(2), batch_size=1, n_features=4, n_active=1,
+        ...                             beta=0.5, gamma=1.0, lmbda=0.0)
+        >>> x, obs, no = torch.tensor([[0]]), torch.zeros(1, 1), torch.tensor([False])
+        >>> pts.shaping(x, torch.tensor([1]), obs, x, torch.tensor([1]), obs, no, no)  # R_pi = 1, Phi(s, 1) = -0.5
+        tensor([-0.5000], dtype=torch.float64)
+    """
+
+    def __init__(self, source_policy: SourcePolicy, mapping: InterTaskMapping, batch_size: int, n_features: int,
+                 n_active: int, beta: float, gamma: float, lmbda: float, trace_threshold: float = 1e-3,
+                 static: bool = False, *, dtype: torch.dtype = torch.float32, device: torch.device | str | None = None) -> None:
+        super().__init__()
+        if source_policy.n_actions != mapping.n_source_actions:
+            raise ValueError(f"the source policy has {source_policy.n_actions} actions, the mapping {mapping.n_source_actions}")
+        self.source_policy, self.mapping, self.gamma, self.static = source_policy, mapping, gamma, static
+        self.phi = LinearQ(batch_size, mapping.n_target_actions, n_features, n_active, 0.0, dtype=dtype, device=device)
+        self.learner = TDLambda(self.phi, "sarsa_lambda", alpha=beta, gamma=gamma, lmbda=lmbda, trace_threshold=trace_threshold)
+        self.in_keys = ["features", "action", "observation", ("next", "features"), ("next", "action"),
+                        ("next", "observation"), ("next", "terminated"), ("next", "done")]
+        self.out_keys = [("next", "shaping")]
+
+    def secondary_reward(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """``R_pi(s, a)`` ``[B]`` for target observations ``[B, d]`` and target actions ``[B]``."""
+        source_action = self.mapping.action_map[action][:, None]
+        total = torch.zeros(observation.shape[0], dtype=torch.float64)
+        for p, state_map in zip(self.mapping.state_probabilities.tolist(), self.mapping.state_maps):
+            total = total + p * self.source_policy.action_weights(state_map(observation)).gather(1, source_action).squeeze(1)
+        return total
+
+    def shaping(self, features: torch.Tensor, action: torch.Tensor, observation: torch.Tensor,
+                next_features: torch.Tensor, next_action: torch.Tensor, next_observation: torch.Tensor,
+                terminated: torch.Tensor, done: torch.Tensor, active: torch.Tensor | None = None) -> torch.Tensor:
+        """The shaping reward F ``[B]`` of one transition; updates Phi (dynamic PTS)."""
+        discount = self.gamma * (~terminated).to(torch.float64)
+        if self.static:
+            return discount * self.secondary_reward(next_observation, next_action) - self.secondary_reward(observation, action)
+        phi_sa = self.phi.value(features, action).to(torch.float64)
+        self.learner.update(features, action, -self.secondary_reward(observation, action), self.phi.values(next_features),
+                            next_action, torch.ones_like(done), terminated, done, active)
+        return discount * self.phi.value(next_features, next_action).to(torch.float64) - phi_sa
+
+    def shaping_reward(self, transition: Transition) -> torch.Tensor:
+        """F ``[B]`` of a :class:`Transition` (the online loop's entry point)."""
+        return self.shaping(*transition)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        tensordict.set(("next", "shaping"), self.shaping(*(tensordict.get(key) for key in self.in_keys[:6]),
+                                                         tensordict.get(("next", "terminated")).reshape(-1),
+                                                         tensordict.get(("next", "done")).reshape(-1)))
+        return tensordict
+
+
+class StatePotentialShaping(TensorDictModuleBase):
+    """Static potential-based shaping ``F = gamma Phi(s') - Phi(s)`` (Ng, Harada & Russell 1999).
+
+    ``Phi(s') = 0`` at a terminal ``s'``. With :func:`cart_pole_angle_potential` this is the Cart Pole
+    source's shaping ``Phi(s) = 100 (pi - |theta|)`` (Brys et al. 2015 section 4.2).
+
+    Example:
+        >>> import torch
+        >>> shaping = StatePotentialShaping(cart_pole_angle_potential(100.0), gamma=1.0)
+        >>> obs, next_obs = torch.zeros(1, 4), torch.tensor([[0.0, 0.0, 0.1, 0.0]])
+        >>> round(shaping.shaping(obs, next_obs, torch.tensor([False])).item(), 6)
+        -10.0
+    """
+
+    def __init__(self, potential, gamma: float) -> None:
+        super().__init__()
+        self.potential, self.gamma = potential, gamma
+        self.in_keys = ["observation", ("next", "observation"), ("next", "terminated")]
+        self.out_keys = [("next", "shaping")]
+
+    def shaping(self, observation: torch.Tensor, next_observation: torch.Tensor, terminated: torch.Tensor) -> torch.Tensor:
+        discount = self.gamma * (~terminated).to(torch.float64)
+        return discount * self.potential(next_observation) - self.potential(observation)
+
+    def shaping_reward(self, transition: Transition) -> torch.Tensor:
+        """F ``[B]`` of a :class:`Transition` (the online loop's entry point)."""
+        return self.shaping(transition.observation, transition.next_observation, transition.terminated)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        observation, next_observation, terminated = (tensordict.get(key) for key in self.in_keys)
+        tensordict.set(("next", "shaping"), self.shaping(observation, next_observation, terminated.reshape(-1)))
+        return tensordict
+
+
+def cart_pole_angle_potential(scale: float = 100.0, angle_dim: int = 2):
+    """``Phi(s) = scale (pi - |theta|)`` over Cart Pole observations ``(x, xdot, theta, thetadot)``."""
+
+    def potential(observation: torch.Tensor) -> torch.Tensor:
+        return scale * (torch.pi - observation[:, angle_dim].to(torch.float64).abs())
+
+    return potential

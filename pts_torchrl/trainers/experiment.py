@@ -1,0 +1,141 @@
+"""The source -> target protocol of one experiment family, resumable at any moment (SPEC section 4).
+
+A plan of runs: the source task relearned for each transfer length (runs of the same seed, so the
+25-episode source of a trial is the first 25 episodes of its 100-episode source), then every
+(source length, method) on the target task with the source policy of that length. Each finished run
+is written to ``runs/``; a run in progress is checkpointed to ``checkpoint/`` every
+``checkpoint_every_s`` seconds, at a step boundary, atomically. ``episodes.csv`` is assembled from
+``runs/`` in plan order, so an interrupted and resumed experiment writes the same file as an
+uninterrupted one.
+"""
+from __future__ import annotations
+
+import json
+import platform
+import time
+import zlib
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import torch
+
+from pts_torchrl.analysis.results import curve_rows, write_episodes
+from pts_torchrl.config import ExperimentConfig, dump_config
+from pts_torchrl.trainers.checkpoint import load_checkpoint, save_atomic
+from pts_torchrl.trainers.fused_run import FusedRun
+from pts_torchrl.trainers.runs import RunSetup, RunSpec, TorchRun
+
+
+def derived_seed(seed: int, label: str) -> int:
+    """A stable per-run seed from the experiment seed and the run's label."""
+    return (seed * 1_000_003 + zlib.crc32(label.encode())) % 2**31
+
+
+def plan_runs(cfg: ExperimentConfig) -> list[RunSpec]:
+    """Every run of the experiment, in order: source runs (shortest first), then target runs."""
+    source_seed = derived_seed(cfg.seed, "source")
+    lengths = sorted(set(cfg.transfer.source_episodes) | {cfg.source.episodes})
+    plan = [RunSpec("source", 0, "base", source_seed, k) for k in lengths]
+    for k in cfg.transfer.source_episodes:
+        for method in cfg.transfer.methods:
+            plan.append(RunSpec("target", k, method, derived_seed(cfg.seed, f"target-{k}-{method}"), cfg.target.episodes))
+    return plan
+
+
+def versions() -> dict[str, str]:
+    """Versions of Python and the libraries that produced a result."""
+    import numba
+    import tensordict
+    import torch
+    import torchrl
+
+    import pts_torchrl
+
+    return {"python": platform.python_version(), "platform": platform.platform(), "torch": torch.__version__,
+            "torchrl": torchrl.__version__, "tensordict": tensordict.__version__, "numpy": np.__version__,
+            "numba": numba.__version__, "pts_torchrl": pts_torchrl.__version__}
+
+
+class Experiment:
+    """Runs (or resumes) one experiment into a results directory.
+
+    Args:
+        cfg: the resolved config. out_dir: the results directory (created; ``config.yaml`` inside).
+        progress: ``progress(run_name, episodes_done_delta, agent_steps_delta)``, called often.
+    """
+
+    def __init__(self, cfg: ExperimentConfig, out_dir: str | Path,
+                 progress: Callable[[str, int, int], None] | None = None) -> None:
+        self.cfg, self.out_dir, self.progress = cfg, Path(out_dir), progress
+        self.plan = plan_runs(cfg)
+
+    @property
+    def total_episodes(self) -> int:
+        return sum(spec.episodes for spec in self.plan) * self.cfg.trials
+
+    def write_header(self) -> None:
+        """``config.yaml``, ``versions.json`` and ``runs.json`` (the seed of every run)."""
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        dump_config(self.cfg, self.out_dir / "config.yaml")
+        (self.out_dir / "versions.json").write_text(json.dumps(versions(), indent=2) + "\n")
+        runs = [{"name": s.name, "phase": s.phase, "source_episodes": s.source_episodes, "method": s.method,
+                 "seed": s.seed, "env_seed": s.seed + 1, "episodes": s.episodes} for s in self.plan]
+        (self.out_dir / "runs.json").write_text(json.dumps(runs, indent=2) + "\n")
+
+    def result_path(self, spec: RunSpec) -> Path:
+        return self.out_dir / "runs" / f"{spec.name}.pt"
+
+    def finished_episodes(self) -> int:
+        """Episodes of the runs already finished (for a resumed progress bar)."""
+        return sum(spec.episodes * self.cfg.trials for spec in self.plan if self.result_path(spec).exists())
+
+    def run(self) -> Path:
+        """Run every unfinished run, then write ``episodes.csv``; returns its path."""
+        for spec in self.plan:
+            if not self.result_path(spec).exists():
+                self._run_one(spec)
+        return self.write_episodes()
+
+    def _setup(self, spec: RunSpec) -> RunSetup:
+        cfg = self.cfg
+        if spec.phase == "source":
+            return RunSetup(cfg.source, cfg.source.learner, spec, cfg, None)
+        source = load_checkpoint(self.result_path(RunSpec("source", 0, "base", self.plan[0].seed, spec.source_episodes)))
+        return RunSetup(cfg.target, cfg.target_learner(spec.method), spec, cfg, source["weights"])
+
+    def _run_one(self, spec: RunSpec) -> None:
+        setup = self._setup(spec)
+        run = (FusedRun if self.cfg.engine.backend == "fused" else TorchRun)(setup)
+        checkpoint = self.out_dir / "checkpoint" / f"{spec.name}.pt"
+        if checkpoint.exists():
+            run.load_state_dict(load_checkpoint(checkpoint))
+        every = self.cfg.checkpoint_every_s
+        last_checkpoint, reported = time.monotonic(), run.episodes_done
+        while not run.finished:
+            agent_steps = run.advance(min(every, 1.0) if every else 1.0)
+            if self.progress is not None:
+                done = run.episodes_done
+                self.progress(spec.name, done - reported, agent_steps)
+                reported = done
+            if every and not run.finished and time.monotonic() - last_checkpoint >= every:
+                save_atomic(run.state_dict(), checkpoint)
+                last_checkpoint = time.monotonic()
+        steps, returns, weights = run.results()
+        keep = spec.phase == "source" and spec.episodes in self.cfg.transfer.source_episodes
+        save_atomic({"steps": torch.from_numpy(steps), "returns": torch.from_numpy(returns),
+                     "weights": weights if keep else None}, self.result_path(spec))
+        checkpoint.unlink(missing_ok=True)
+
+    def write_episodes(self) -> Path:
+        """Assemble ``episodes.csv`` from the finished runs, in plan order."""
+        rows = []
+        for spec in self.plan:
+            if spec.phase == "source" and spec.episodes != self.cfg.source.episodes:
+                continue
+            result = load_checkpoint(self.result_path(spec))
+            rows.extend(curve_rows(self.cfg.experiment, spec.phase, spec.source_episodes, spec.method,
+                                   result["steps"].numpy(), result["returns"].numpy()))
+        path = self.out_dir / "episodes.csv"
+        write_episodes(path, rows)
+        return path

@@ -1,0 +1,48 @@
+"""Factories: environments, encoders, mappings and source policies from the typed config."""
+from __future__ import annotations
+
+import torch
+
+from pts_torchrl.config.schema import EnvConfig, FeaturesConfig
+from pts_torchrl.envs import CartPoleEnv, MountainCar3DEnv, MountainCarEnv
+from pts_torchrl.modules import InterTaskMapping, LinearQ, TabularEncoder, TileCoder, identity_mapping, mountain_car_3d_to_2d
+from pts_torchrl.modules.source_policy import GreedySourcePolicy
+
+DTYPES = {"float32": torch.float32, "float64": torch.float64}
+
+
+def make_env(cfg: EnvConfig, batch: int, seed: int, dtype: torch.dtype, device: str = "cpu"):
+    """The batched TorchRL environment of an :class:`EnvConfig` with ``batch`` copies."""
+    common = dict(batch_size=batch, seed=seed, dtype=dtype, device=device, max_episode_steps=cfg.max_episode_steps,
+                  start=cfg.start)
+    if cfg.name == "mountain_car_2d":
+        return MountainCarEnv(**common)
+    if cfg.name == "mountain_car_3d":
+        return MountainCar3DEnv(**common)
+    if cfg.name == "cart_pole":
+        return CartPoleEnv(pole_mass=cfg.pole_mass if cfg.pole_mass is not None else 0.1, **common)
+    raise ValueError(f"environment {cfg.name!r} has no factory yet; known: mountain_car_2d, mountain_car_3d, cart_pole")
+
+
+def make_encoder(cfg: FeaturesConfig) -> TileCoder | TabularEncoder:
+    """The feature encoder of a :class:`FeaturesConfig`."""
+    if cfg.kind == "tabular":
+        return TabularEncoder(cfg.n_states)
+    return TileCoder(cfg.n_tilings, cfg.tiles_per_dim, cfg.ranges, cfg.offsets)
+
+
+def make_mapping(name: str, n_target_actions: int) -> InterTaskMapping:
+    """The inter-task mapping named in the config."""
+    if name == "mountain_car_3d_to_2d":
+        return mountain_car_3d_to_2d()
+    if name == "identity":
+        return identity_mapping(n_target_actions)
+    raise ValueError(f"mapping {name!r} has no factory yet; known: mountain_car_3d_to_2d, identity")
+
+
+def make_source_policy(features: FeaturesConfig, weights: torch.Tensor) -> GreedySourcePolicy:
+    """The greedy policy of learned source weights ``[B, A, F]`` over the source features."""
+    encoder = make_encoder(features)
+    q = LinearQ(weights.shape[0], weights.shape[1], weights.shape[2], features.n_active, dtype=weights.dtype)
+    q.weight.copy_(weights)
+    return GreedySourcePolicy(encoder, q)

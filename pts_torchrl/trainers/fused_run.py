@@ -1,0 +1,123 @@
+"""A run on the fused path: the numba kernels of :mod:`pts_torchrl.kernels` driven chunk by chunk."""
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+import torch
+
+from pts_torchrl.kernels import FusedAgent, FusedState, Mapping, make_mapping, make_tiles, start_states
+from pts_torchrl.kernels.agent import Traces
+from pts_torchrl.modules import InterTaskMapping
+from pts_torchrl.trainers.draws import DrawStream
+from pts_torchrl.trainers.factories import make_env, make_mapping as make_torch_mapping
+from pts_torchrl.trainers.runs import RunSetup
+
+FUSED_ENVS = {"mountain_car_2d": "mc2d", "mountain_car_3d": "mc3d", "cart_pole": "cart_pole"}
+NP_DTYPES = {"float32": np.float32, "float64": np.float64}
+
+
+def kernel_mapping(mapping: InterTaskMapping, n_dims: int) -> Mapping:
+    """The fused path's arrays for an :class:`InterTaskMapping` whose state maps select dimensions."""
+    dims = [getattr(state_map, "dims", None) for state_map in mapping.state_maps]
+    if any(d is None for d in dims) and len(dims) > 1:
+        raise ValueError("the fused path needs state maps that select observation dimensions (select_dims)")
+    dims = [list(range(n_dims)) if d is None else list(d) for d in dims]
+    return make_mapping(dims, mapping.state_probabilities.numpy(), mapping.action_map.numpy(),
+                        mapping.reuse_actions.numpy(), mapping.reuse_probabilities.numpy())
+
+
+def _tiles(features):
+    lows = [r[0] for r in features.ranges]
+    highs = [r[1] for r in features.ranges]
+    return make_tiles(features.n_tilings, features.tiles_per_dim, lows, highs, features.offsets)
+
+
+class FusedRun:
+    """The same run as :class:`~pts_torchrl.trainers.runs.TorchRun`, computed by the fused kernels."""
+
+    def __init__(self, setup: RunSetup) -> None:
+        cfg, task, learner = setup.cfg, setup.task, setup.learner
+        if task.env.name not in FUSED_ENVS or task.features.kind != "tile_coding":
+            raise ValueError(f"the fused engine runs tile-coded {sorted(FUSED_ENVS)}; use engine.backend=torch "
+                             f"for {task.env.name}")
+        if task.env.start != "fixed":
+            raise ValueError("the fused engine runs fixed starts only; use engine.backend=torch for start: uniform")
+        batch = cfg.trials
+        env = make_env(task.env, batch, setup.spec.seed + 1, torch.float64)
+        name = FUSED_ENVS[task.env.name]
+        offsets = env.start_offset.numpy() if name == "mc3d" else None
+        kwargs = {}
+        if setup.uses_pts or setup.uses_ppr:
+            source_tiles = _tiles(cfg.source.features)
+            mapping = kernel_mapping(make_torch_mapping(cfg.transfer.mapping, env.n_actions), len(cfg.source.features.ranges))
+            kwargs = dict(source_weights=np.ascontiguousarray(setup.source_weights.numpy()), source_tiles=source_tiles,
+                          mapping=mapping)
+        shaping = "none"
+        if task.shaping.kind == "cart_pole_angle":
+            shaping = "state"
+            kwargs.update(potential_scale=task.shaping.scale, potential_dim=2)
+        if setup.uses_pts:
+            shaping = "static" if cfg.transfer.pts.static else "dynamic"
+            kwargs.update(beta=cfg.transfer.pts.beta, corrected=cfg.transfer.pts.corrected_selection)
+        if setup.uses_ppr:
+            kwargs.update(ppr_decay=cfg.transfer.ppr.decay)
+        self.agent = FusedAgent.create(
+            name, _tiles(task.features), batch=batch, algorithm=learner.kind, alpha=learner.alpha, gamma=learner.gamma,
+            lam=learner.lmbda, epsilon=learner.epsilon, threshold=learner.trace_threshold,
+            masspole=task.env.pole_mass or 0.1, cap=task.env.max_episode_steps,
+            start=start_states(name, batch, offsets), shaping=shaping, **kwargs)
+        self.state = self.agent.allocate(NP_DTYPES[cfg.engine.dtype], q0=learner.initial_value,
+                                         psi0=cfg.transfer.ppr.psi if setup.uses_ppr else 1.0)
+        self.episodes = setup.spec.episodes
+        self.steps = np.zeros((batch, self.episodes), np.int32)
+        self.returns = np.zeros((batch, self.episodes), np.float64)
+        self.draws = DrawStream(setup.spec.seed, batch, cfg.engine.chunk_steps)
+        self.agent.initial_action(self.state, self.draws.initial().numpy())
+        self.chunk = self.draws.next_chunk().numpy()
+        self.finished = False
+
+    @property
+    def episodes_done(self) -> int:
+        return int(self.state.episodes.sum())
+
+    def _agent_steps(self) -> int:
+        return int(self.steps.sum(dtype=np.int64) + self.state.t[self.state.episodes < self.episodes].sum())
+
+    def advance(self, seconds: float) -> int:
+        """Run whole chunks for about ``seconds`` (or until finished); returns the agent-steps taken."""
+        deadline, before = time.monotonic() + seconds, self._agent_steps()
+        while not self.finished and time.monotonic() < deadline:
+            self.finished = self.agent.run_chunk(self.state, self.chunk, self.episodes, self.steps, self.returns)
+            if not self.finished:
+                self.chunk = self.draws.next_chunk().numpy()
+                self.state.cursor[:] = 0
+        return self._agent_steps() - before
+
+    def results(self) -> tuple[np.ndarray, np.ndarray, torch.Tensor]:
+        return self.steps.astype(np.int64), self.returns.copy(), torch.from_numpy(self.state.theta.copy())
+
+    def state_dict(self) -> dict:
+        arrays = {}
+        for field in dataclasses.fields(FusedState):
+            value = getattr(self.state, field.name)
+            if isinstance(value, Traces):
+                arrays.update({f"{field.name}.{k}": torch.from_numpy(v.copy()) for k, v in value._asdict().items()})
+            else:
+                arrays[field.name] = torch.from_numpy(np.array(value, copy=True))
+        return {"arrays": arrays, "steps": torch.from_numpy(self.steps.copy()), "returns": torch.from_numpy(self.returns.copy()),
+                "draws": self.draws.state_dict(), "chunk": torch.from_numpy(self.chunk.copy()), "finished": self.finished}
+
+    def load_state_dict(self, state: dict) -> None:
+        arrays = state["arrays"]
+        values = {}
+        for field in dataclasses.fields(FusedState):
+            if f"{field.name}.feat" in arrays:
+                values[field.name] = Traces(*(arrays[f"{field.name}.{k}"].numpy().copy() for k in Traces._fields))
+            else:
+                values[field.name] = arrays[field.name].numpy().copy()
+        self.state = FusedState(**values)
+        self.steps, self.returns = state["steps"].numpy().copy(), state["returns"].numpy().copy()
+        self.draws.load_state_dict(state["draws"])
+        self.chunk, self.finished = state["chunk"].numpy().copy(), state["finished"]

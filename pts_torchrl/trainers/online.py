@@ -1,0 +1,129 @@
+"""The online loop over batched trials: every trial advances one agent-step per iteration (torch path)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import torch
+from torch import nn
+
+from pts_torchrl.learners.td_lambda import TDLambda
+from pts_torchrl.modules.linear_q import LinearQ
+from pts_torchrl.modules.transition import Transition
+from pts_torchrl.trainers.draws import DrawStream
+from pts_torchrl.trainers.task import Task
+
+
+@dataclass
+class EpisodeLog:
+    """Per trial and episode: the number of steps and the environment's return (never the shaped one)."""
+
+    steps: torch.Tensor  # [B, episodes] int64
+    returns: torch.Tensor  # [B, episodes] float64
+
+
+class OnlineTrainer(nn.Module):
+    """Runs B trials of an online TD(lambda) agent in lockstep until each has finished ``episodes``.
+
+    One iteration is the agent-step of docs/architecture.md for every trial: env step, features and
+    Q of ``s'``, the behaviour's ``a'`` (epsilon-greedy or :class:`~pts_torchrl.modules.PolicyReuse`),
+    the shaping reward F (PTS or a static potential), the learner's update on ``r + F``, episode
+    bookkeeping, and the reset of the copies whose episode ended. Trials that have finished stop
+    learning; their copies idle. Same seed and batch size give bit-identical results.
+
+    Args:
+        task: the batched dynamics and features (:class:`~pts_torchrl.trainers.ClassicControlTask`).
+        q: the learner's Q head; learner: its :class:`~pts_torchrl.learners.TDLambda` update.
+        behaviour: ``select(action_value, observation, draws) -> (action, greedy)`` and
+            ``end_episodes(mask)``.
+        shaping: ``None`` or a module with ``shaping_reward(transition) -> F``.
+        episodes: episodes per trial. seed: of the learner's draws. chunk_steps: draws per chunk.
+        corrected_selection: act on ``Q + Phi`` instead of Q (needs PTS shaping).
+    """
+
+    def __init__(self, task: Task, q: LinearQ, learner: TDLambda, behaviour: nn.Module, shaping: nn.Module | None = None,
+                 *, episodes: int, seed: int, chunk_steps: int = 1024, corrected_selection: bool = False) -> None:
+        super().__init__()
+        if episodes < 1:
+            raise ValueError(f"episodes must be >= 1, got {episodes}")
+        if corrected_selection and not hasattr(shaping, "phi"):
+            raise ValueError("corrected_selection needs PTS shaping (a module with a Phi head)")
+        self.task, self.q, self.learner, self.behaviour, self.shaping = task, q, learner, behaviour, shaping
+        self.episodes, self.corrected_selection = episodes, corrected_selection
+        batch = q.weight.shape[0]
+        self.draws = DrawStream(seed, batch, chunk_steps)
+        self.register_buffer("episode", torch.zeros(batch, dtype=torch.int64))
+        self.register_buffer("episode_step", torch.zeros(batch, dtype=torch.int64))
+        self.register_buffer("episode_return", torch.zeros(batch, dtype=torch.float64))
+        self.register_buffer("steps", torch.zeros(batch, episodes, dtype=torch.int64))
+        self.register_buffer("returns", torch.zeros(batch, episodes, dtype=torch.float64))
+        self.state = task.initial()
+        self.features = task.features(self.state)
+        self.action, _ = behaviour.select(self.selection_values(self.features), task.observation(self.state),
+                                          self.draws.initial())
+        self.agent_steps = 0
+
+    def selection_values(self, features: torch.Tensor, values: torch.Tensor | None = None) -> torch.Tensor:
+        """What the behaviour maximises: Q, or Q + Phi with ``corrected_selection``."""
+        values = self.q.values(features) if values is None else values
+        return values + self.shaping.phi.values(features) if self.corrected_selection else values
+
+    @property
+    def active(self) -> torch.Tensor:
+        return self.episode < self.episodes
+
+    @property
+    def finished(self) -> bool:
+        return not bool(self.active.any())
+
+    def step(self) -> None:
+        """One agent-step of every unfinished trial."""
+        task, active = self.task, self.active
+        state, features, action = self.state, self.features, self.action
+        next_state, reward, terminated = task.step(state, action)
+        self.episode_step += 1
+        cap = task.max_episode_steps
+        truncated = (self.episode_step >= cap) & ~terminated if cap is not None else torch.zeros_like(terminated)
+        done = terminated | truncated
+        next_features = task.features(next_state)
+        next_values = self.q.values(next_features)
+        draws = self.draws.next_step()
+        next_observation = task.observation(next_state)
+        next_action, next_greedy = self.behaviour.select(self.selection_values(next_features, next_values),
+                                                         next_observation, draws[:, 0])
+        total_reward = reward.to(torch.float64)
+        if self.shaping is not None:
+            transition = Transition(features, action, task.observation(state), next_features, next_action,
+                                    next_observation, terminated, done, active)
+            total_reward = total_reward + self.shaping.shaping_reward(transition)
+        self.learner.update(features, action, total_reward, next_values, next_action, next_greedy, terminated, done, active)
+        self.episode_return += torch.where(active, reward.to(torch.float64), 0.0)
+        self.agent_steps += int(active.sum())
+        if bool(done.any()):
+            next_state, next_features, next_action = self._end_episodes(done, active, next_state, next_features,
+                                                                        next_action, draws[:, 1])
+        self.state, self.features, self.action = next_state, next_features, next_action
+
+    def _end_episodes(self, done, active, next_state, next_features, next_action, draws):
+        ended = done & active
+        trials = ended.nonzero().squeeze(-1)
+        self.steps[trials, self.episode[trials]] = self.episode_step[trials]
+        self.returns[trials, self.episode[trials]] = self.episode_return[trials]
+        self.episode += ended
+        self.episode_step.masked_fill_(done, 0)
+        self.episode_return.masked_fill_(done, 0.0)
+        self.behaviour.end_episodes(ended)
+        next_state = self.task.reset(next_state, done)
+        next_features = torch.where(done[:, None], self.task.features(next_state), next_features)
+        first_action, _ = self.behaviour.select(self.selection_values(next_features), self.task.observation(next_state), draws)
+        return next_state, next_features, torch.where(done, first_action, next_action)
+
+    def run(self, progress: Callable[["OnlineTrainer"], None] | None = None, every: int = 1000) -> EpisodeLog:
+        """Step until every trial has finished its episodes; ``progress(self)`` every ``every`` steps."""
+        iteration = 0
+        while not self.finished:
+            self.step()
+            iteration += 1
+            if progress is not None and iteration % every == 0:
+                progress(self)
+        return EpisodeLog(self.steps.clone(), self.returns.clone())

@@ -1,0 +1,119 @@
+"""One run: B trials of one phase and method, on the torch path or the fused path, from the config."""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import torch
+
+from pts_torchrl.config.schema import ExperimentConfig, LearnerConfig, TaskConfig
+from pts_torchrl.learners.td_lambda import TDLambda
+from pts_torchrl.modules import EpsilonGreedy, LinearQ, PolicyReuse, PolicyTransferShaping, StatePotentialShaping
+from pts_torchrl.modules.shaping import cart_pole_angle_potential
+from pts_torchrl.trainers.factories import DTYPES, make_encoder, make_env, make_mapping, make_source_policy
+from pts_torchrl.trainers.online import OnlineTrainer
+from pts_torchrl.trainers.task import ClassicControlTask
+
+Phase = Literal["source", "target"]
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """What one run is: its phase, the source length it transfers from, the method, its seed and length."""
+
+    phase: Phase
+    source_episodes: int
+    method: str
+    seed: int
+    episodes: int
+
+    @property
+    def name(self) -> str:
+        return f"source-{self.episodes}" if self.phase == "source" else f"target-{self.source_episodes}-{self.method}"
+
+
+@dataclass
+class RunSetup:
+    """Everything a backend needs to build a run."""
+
+    task: TaskConfig
+    learner: LearnerConfig
+    spec: RunSpec
+    cfg: ExperimentConfig
+    source_weights: torch.Tensor | None  # [B, A_src, F_src] for transfer methods
+
+    @property
+    def uses_pts(self) -> bool:
+        return self.spec.method in ("pts", "pts+ppr")
+
+    @property
+    def uses_ppr(self) -> bool:
+        return self.spec.method in ("ppr", "pts+ppr")
+
+
+class TorchRun:
+    """A run on the torch path: :class:`~pts_torchrl.trainers.OnlineTrainer` over TensorDict modules."""
+
+    def __init__(self, setup: RunSetup) -> None:
+        cfg, task_cfg, learner_cfg = setup.cfg, setup.task, setup.learner
+        batch, dtype = cfg.trials, DTYPES[cfg.engine.dtype]
+        env = make_env(task_cfg.env, batch, setup.spec.seed + 1, dtype)
+        encoder = make_encoder(task_cfg.features)
+        self.env = env
+        n_active = task_cfg.features.n_active
+        q = LinearQ(batch, env.n_actions, encoder.n_features, n_active, learner_cfg.initial_value, dtype=dtype)
+        learner = TDLambda(q, learner_cfg.kind, learner_cfg.alpha, learner_cfg.gamma, learner_cfg.lmbda,
+                           learner_cfg.trace_threshold)
+        behaviour, shaping = EpsilonGreedy(learner_cfg.epsilon), None
+        if task_cfg.shaping.kind == "cart_pole_angle":
+            shaping = StatePotentialShaping(cart_pole_angle_potential(task_cfg.shaping.scale), learner_cfg.gamma)
+        transfer = cfg.transfer
+        if setup.uses_pts or setup.uses_ppr:
+            source = make_source_policy(cfg.source.features, setup.source_weights)
+            mapping = make_mapping(transfer.mapping, env.n_actions)
+        if setup.uses_ppr:
+            behaviour = PolicyReuse(source, mapping, batch, learner_cfg.epsilon, transfer.ppr.psi, transfer.ppr.decay)
+        if setup.uses_pts:
+            shaping = PolicyTransferShaping(source, mapping, batch, encoder.n_features, n_active, transfer.pts.beta,
+                                            learner_cfg.gamma, learner_cfg.lmbda, learner_cfg.trace_threshold,
+                                            transfer.pts.static, dtype=dtype)
+        corrected = setup.uses_pts and transfer.pts.corrected_selection and not transfer.pts.static
+        self.trainer = OnlineTrainer(ClassicControlTask(env, encoder), q, learner, behaviour, shaping,
+                                     episodes=setup.spec.episodes, seed=setup.spec.seed,
+                                     chunk_steps=cfg.engine.chunk_steps, corrected_selection=corrected)
+
+    @property
+    def finished(self) -> bool:
+        return self.trainer.finished
+
+    @property
+    def episodes_done(self) -> int:
+        return int(self.trainer.episode.sum())
+
+    def advance(self, seconds: float) -> int:
+        """Step for about ``seconds`` (or until finished); returns the agent-steps taken."""
+        deadline, before = time.monotonic() + seconds, self.trainer.agent_steps
+        while not self.trainer.finished and time.monotonic() < deadline:
+            for _ in range(64):
+                if self.trainer.finished:
+                    break
+                self.trainer.step()
+        return self.trainer.agent_steps - before
+
+    def results(self) -> tuple[np.ndarray, np.ndarray, torch.Tensor]:
+        """Steps ``[B, E]``, returns ``[B, E]`` and the final Q weights ``[B, A, F]``."""
+        return self.trainer.steps.numpy().copy(), self.trainer.returns.numpy().copy(), self.trainer.q.weight.clone()
+
+    def state_dict(self) -> dict:
+        t = self.trainer
+        return {"modules": t.state_dict(), "draws": t.draws.state_dict(), "state": t.state, "features": t.features,
+                "action": t.action, "agent_steps": t.agent_steps, "env_rng": self.env.generator.get_state()}
+
+    def load_state_dict(self, state: dict) -> None:
+        t = self.trainer
+        t.load_state_dict(state["modules"])
+        t.draws.load_state_dict(state["draws"])
+        t.state, t.features, t.action, t.agent_steps = state["state"], state["features"], state["action"], state["agent_steps"]
+        self.env.generator.set_state(state["env_rng"])
