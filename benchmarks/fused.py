@@ -9,7 +9,8 @@ Cases (SPEC section 3 parameters):
 
 Each case runs in its own process (peak RSS is per process). Timed: ``torch.rand`` draw chunks plus
 ``FusedAgent.run_chunk``, after one warm-up chunk (numba compilation is cached on disk). Agent-steps/s is the
-median of 3 repeats.
+median of 3 repeats; ``agent_steps_per_cpu_s`` divides by the process's CPU time instead
+(all threads), which is steadier on a shared machine: with T free cores the wall-clock rate is at most T times it.
 
     python benchmarks/fused.py [--batch 100] [--case NAME] [--json]
 """
@@ -77,21 +78,23 @@ def run_case(case: str, batch: int, rows: int, chunks: int, dtype) -> dict:
     agent, q0 = build(case, batch, gen, dtype)
     st = agent.allocate(dtype=dtype, q0=q0)
     agent.initial_action(st, torch.rand((batch, 6), generator=gen, dtype=torch.float64).numpy())
-    many = 10**6
+    many = 5000
     steps = np.zeros((batch, many), np.int32)
     rets = np.zeros((batch, many))
     agent.run_chunk(st, _chunk(gen, rows, batch), many, steps, rets)
-    rates = []
+    rates, cpu_rates = [], []
     for _ in range(3):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         n = 0
         for _ in range(chunks):
             st.cursor[:] = 0
             agent.run_chunk(st, _chunk(gen, rows, batch), many, steps, rets)
             n += int(st.cursor.sum())
         rates.append(n / (time.perf_counter() - t0))
+        cpu_rates.append(n / (time.process_time() - c0))
     return {"case": case, "batch": batch, "dtype": np.dtype(dtype).name,
             "agent_steps_per_s": round(statistics.median(rates)),
+            "agent_steps_per_cpu_s": round(statistics.median(cpu_rates)),
             "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)}
 
 
@@ -115,7 +118,7 @@ def main() -> None:
         print(json.dumps(res), flush=True)
     else:
         print(f"{res['case']:24s} B={res['batch']:4d} {res['dtype']:8s} {res['agent_steps_per_s']:>12,d} agent-steps/s"
-              f"  peak RSS {res['peak_rss_mb']:,.0f} MB", flush=True)
+              f" ({res['agent_steps_per_cpu_s']:,d} per CPU-s)  peak RSS {res['peak_rss_mb']:,.0f} MB", flush=True)
 
 
 if __name__ == "__main__":

@@ -6,7 +6,8 @@ Each trial runs the agent-step contract of docs/architecture.md over its rows of
 2. ``x' = features(s')``; ``q' = Q(x', .)`` before any update of this step.
 3. ``a' = behaviour(q', s', u[0])``; ``greedy = q'[a'] == max q'``.
 4. Shaping ``F`` (Brys et al. 2015): dynamic Phi learned by SARSA(lambda) on ``-R_pi`` with step beta,
-   ``delta_phi = -R_pi(s, a) + gamma c Phi(x', a') - Phi(x, a)``, ``F = gamma c Phi_new(x', a') - Phi(x, a)``;
+   ``delta_phi = -R_pi(s, a) + gamma c Phi(x', a') - Phi(x, a)``, ``F = gamma c Phi_new(x', a') - Phi(x, a)``
+   (with SARSA(lambda) Phi's traces equal Q's at every step, so one list updates both tables in one pass);
    static ``F = gamma c R_pi(s', a') - R_pi(s, a)``; state potential ``F = gamma c P(s') - P(s)`` with
    ``P(s) = scale (pi - |s_dim|)``; ``c = 1 - term``.
 5. ``delta = r + F + gamma c target - Q(x, a)`` with ``target = max q'`` (Watkins 1989 Q(lambda)) or
@@ -23,11 +24,14 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from pts_torchrl.kernels.behaviour import behave, linear_value, linear_values, max_value, r_pi_all
+from pts_torchrl.kernels._jit import leaf
+from pts_torchrl.kernels.behaviour import SourceParams, behave, linear_value, linear_values, max_value, r_pi_all
 from pts_torchrl.kernels.physics import env_step
-from pts_torchrl.kernels.behaviour import SourceParams
 from pts_torchrl.kernels.tiles import TileParams, tile_features
-from pts_torchrl.kernels.traces import trace_clear, trace_replace, trace_update_cut, trace_update_decay
+from pts_torchrl.kernels.traces import (
+    trace_clear, trace_replace, trace_update_cut, trace_update_cut2, trace_update_decay, trace_update_decay2,
+    value_after_update,
+)
 
 SHAPING_NONE = 0
 SHAPING_DYNAMIC = 1
@@ -84,19 +88,22 @@ def _scratch(src):
     )
 
 
-@nb.njit(cache=True)
-def _selection(q, pot, s, x, b, shaping, corrected, phi, src, sc, out):
-    """Values the greedy choice uses: ``q``, or ``q + Phi(x, .)`` when corrected."""
-    out[:] = q
-    if corrected and shaping.mode == SHAPING_DYNAMIC:
-        linear_values(phi[b], x, pot)
-        out += pot
-    elif corrected and shaping.mode == SHAPING_STATIC:
-        r_pi_all(src, src.weights[b], s, sc.s_src, sc.x_src, sc.q_src, pot)
-        out += pot
+@leaf
+def _selection(q, pot, s, x, pw, shaping, corrected, src, w_src, sc, out):
+    """Values the greedy choice uses: ``q``, or ``q + Phi(x, .)`` when corrected (dynamic or static PTS)."""
+    if not corrected or shaping.mode not in (SHAPING_DYNAMIC, SHAPING_STATIC):
+        for a in range(q.shape[0]):
+            out[a] = q[a]
+        return
+    if shaping.mode == SHAPING_DYNAMIC:
+        linear_values(pw, x, pot)
+    else:
+        r_pi_all(src, w_src, s, sc.s_src, sc.x_src, sc.q_src, pot)
+    for a in range(q.shape[0]):
+        out[a] = q[a] + pot[a]
 
 
-@nb.njit(cache=True)
+@leaf
 def _state_potential(shaping, s):
     return shaping.scale * (math.pi - abs(s[shaping.dim]))
 
@@ -114,6 +121,7 @@ def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, acti
     gl = gamma * lp.lam
     dynamic = shaping.mode == SHAPING_DYNAMIC
     static = shaping.mode == SHAPING_STATIC
+    shared = dynamic and lp.sarsa  # SARSA: e_phi == e at every step, one list serves both
     s = state[b].copy()
     s_next = np.empty_like(s)
     x = np.empty(tiles.n_tilings, np.int64)
@@ -129,6 +137,7 @@ def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, acti
     feat, act, val, pos = tr.feat[b], tr.act[b], tr.val[b], tr.pos[b]
     count = tr.count[b]
     pw = phi[b]
+    tmp = np.empty_like(pw[0, :1])
     pfeat, pact, pval, ppos = ptr.feat[b], ptr.act[b], ptr.val[b], ptr.pos[b]
     pcount = ptr.count[b]
     a = action[b]
@@ -145,11 +154,19 @@ def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, acti
         cont = 0.0 if term else 1.0
         tile_features(tiles, s_next, x_next)
         linear_values(w, x_next, q_next)
-        _selection(q_next, pot, s_next, x_next, b, shaping, lp.corrected, phi, src, sc, q_sel)
+        _selection(q_next, pot, s_next, x_next, pw, shaping, lp.corrected, src, w_src, sc, q_sel)
         a_next = behave(q_sel, s_next, u[0], lp.epsilon, use_ppr, ps, src, w_src, sc.s_src, sc.x_src, sc.q_src)
         greedy = q_next[a_next] == max_value(q_next)
         f_shape = 0.0
-        if dynamic:
+        step_phi = 0.0
+        if shared:
+            phi_sa = linear_value(pw, x, a)
+            r_pi_all(src, w_src, s, sc.s_src, sc.x_src, sc.q_src, r_s)
+            count = trace_replace(feat, act, val, pos, count, x, a)
+            step_phi = shaping.beta * (-r_s[a] + gamma * cont * linear_value(pw, x_next, a_next) - phi_sa)
+            phi_next = value_after_update(pw, x_next, a_next, act, val, pos, step_phi, tmp)
+            f_shape = gamma * cont * phi_next - phi_sa
+        elif dynamic:
             phi_sa = linear_value(pw, x, a)
             r_pi_all(src, w_src, s, sc.s_src, sc.x_src, sc.q_src, r_s)
             pcount = trace_replace(pfeat, pact, pval, ppos, pcount, x, a)
@@ -164,10 +181,16 @@ def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, acti
         elif shaping.mode == SHAPING_STATE:
             f_shape = gamma * cont * _state_potential(shaping, s_next) - _state_potential(shaping, s)
         q_sa = linear_value(w, x, a)
-        count = trace_replace(feat, act, val, pos, count, x, a)
+        if not shared:
+            count = trace_replace(feat, act, val, pos, count, x, a)
         target = q_next[a_next] if lp.sarsa else max_value(q_next)
         delta = r + f_shape + gamma * cont * target - q_sa
-        if done or not (lp.sarsa or greedy):
+        if shared and done:
+            count = trace_update_cut2(w, pw, feat, act, val, pos, count, lp.alpha * delta, step_phi)
+        elif shared:
+            count = trace_update_decay2(w, pw, feat, act, val, pos, count, lp.alpha * delta, step_phi, gl,
+                                        lp.threshold)
+        elif done or not (lp.sarsa or greedy):
             count = trace_update_cut(w, feat, act, val, pos, count, lp.alpha * delta)
         else:
             count = trace_update_decay(w, feat, act, val, pos, count, lp.alpha * delta, gl, lp.threshold)
@@ -178,14 +201,14 @@ def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, acti
             ep += 1
             tb = 0
             rb = 0.0
-            if dynamic:
+            if dynamic and not shared:
                 pcount = trace_clear(pfeat, ppos, pcount)
             if use_ppr:
                 ps *= ppr_decay
             s_next[:] = envp.start[b]
             tile_features(tiles, s_next, x_next)
             linear_values(w, x_next, q_next)
-            _selection(q_next, pot, s_next, x_next, b, shaping, lp.corrected, phi, src, sc, q_sel)
+            _selection(q_next, pot, s_next, x_next, pw, shaping, lp.corrected, src, w_src, sc, q_sel)
             a_next = behave(q_sel, s_next, u[1], lp.epsilon, use_ppr, ps, src, w_src, sc.s_src, sc.x_src,
                             sc.q_src)
         s, s_next = s_next, s
@@ -235,7 +258,7 @@ def _initial_action(b, tiles, lp, shaping, src, use_ppr, state, action, theta, p
     sc = _scratch(src)
     tile_features(tiles, s, x)
     linear_values(theta[b], x, q)
-    _selection(q, pot, s, x, b, shaping, lp.corrected, phi, src, sc, q_sel)
+    _selection(q, pot, s, x, phi[b], shaping, lp.corrected, src, src.weights[b], sc, q_sel)
     action[b] = behave(q_sel, s, draws[b], lp.epsilon, use_ppr, psi[b], src, src.weights[b], sc.s_src, sc.x_src,
                        sc.q_src)
 

@@ -16,9 +16,9 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-import numba as nb
 import numpy as np
 
+from pts_torchrl.kernels._jit import leaf
 from pts_torchrl.kernels.tiles import TileParams, tile_features
 
 U_REUSE, U_CHI, U_RHO, U_EXPLORE, U_ACTION, U_TIE = 0, 1, 2, 3, 4, 5
@@ -37,7 +37,7 @@ class SourceParams(NamedTuple):
     rho_cum: np.ndarray  # [A_src, n_rho] float64 cumulative probabilities
 
 
-@nb.njit(cache=True)
+@leaf
 def linear_values(w, x, out):
     """``out[a] = sum_k w[a, x_k]``, summed in tiling order in float64."""
     for a in range(w.shape[0]):
@@ -47,7 +47,7 @@ def linear_values(w, x, out):
         out[a] = acc
 
 
-@nb.njit(cache=True)
+@leaf
 def linear_value(w, x, a):
     """``sum_k w[a, x_k]``, summed in tiling order in float64."""
     acc = 0.0
@@ -56,7 +56,7 @@ def linear_value(w, x, a):
     return acc
 
 
-@nb.njit(cache=True)
+@leaf
 def max_value(q):
     m = q[0]
     for a in range(1, q.shape[0]):
@@ -65,7 +65,7 @@ def max_value(q):
     return m
 
 
-@nb.njit(cache=True)
+@leaf
 def greedy_tie(q, u_tie):
     """The ``floor(u_tie n_ties)``-th maximising action of ``q`` in index order."""
     m = max_value(q)
@@ -82,14 +82,14 @@ def greedy_tie(q, u_tie):
     return q.shape[0] - 1
 
 
-@nb.njit(cache=True)
+@leaf
 def epsilon_greedy(q, epsilon, u_explore, u_action, u_tie):
     if u_explore < epsilon:
         return min(int(math.floor(u_action * q.shape[0])), q.shape[0] - 1)
     return greedy_tie(q, u_tie)
 
 
-@nb.njit(cache=True)
+@leaf
 def pick_alternative(cum, u):
     """First ``i`` with ``u < cum[i]`` (the last one if rounding leaves none)."""
     for i in range(cum.shape[0]):
@@ -98,7 +98,16 @@ def pick_alternative(cum, u):
     return cum.shape[0] - 1
 
 
-@nb.njit(cache=True)
+@leaf
+def pick_in_row(cum, row, u):
+    """``pick_alternative(cum[row], u)`` without taking a view."""
+    for i in range(cum.shape[1]):
+        if u < cum[row, i]:
+            return i
+    return cum.shape[1] - 1
+
+
+@leaf
 def source_values(src, w_src, s, alt, s_src, x_src, q_src):
     """``q_src = Q_src(chi_S,alt(s), .)``; ``s_src``, ``x_src`` are scratch buffers."""
     for j in range(s_src.shape[0]):
@@ -107,11 +116,12 @@ def source_values(src, w_src, s, alt, s_src, x_src, q_src):
     linear_values(w_src, x_src, q_src)
 
 
-@nb.njit(cache=True)
+@leaf
 def r_pi_all(src, w_src, s, s_src, x_src, q_src, out):
     """``out[a] = R_pi(s, a)`` for every target action ``a``."""
     n_alt = src.chi_dims.shape[0]
-    out[:] = 0.0
+    for a in range(out.shape[0]):
+        out[a] = 0.0
     for i in range(n_alt):
         source_values(src, w_src, s, i, s_src, x_src, q_src)
         m = max_value(q_src)
@@ -122,17 +132,16 @@ def r_pi_all(src, w_src, s, s_src, x_src, q_src, out):
         out[a] /= n_alt
 
 
-@nb.njit(cache=True)
+@leaf
 def ppr_action(src, w_src, s, u, s_src, x_src, q_src):
     """The reused action ``rho_A(pi_src(chi_S(s)))`` from draws ``u`` (slots ``u_chi``, ``u_rho``, ``u_tie``)."""
     alt = pick_alternative(src.chi_cum, u[U_CHI])
     source_values(src, w_src, s, alt, s_src, x_src, q_src)
     a_src = greedy_tie(q_src, u[U_TIE])
-    j = pick_alternative(src.rho_cum[a_src], u[U_RHO])
-    return src.rho_a[a_src, j]
+    return src.rho_a[a_src, pick_in_row(src.rho_cum, a_src, u[U_RHO])]
 
 
-@nb.njit(cache=True)
+@leaf
 def behave(q_sel, s, u, epsilon, use_ppr, psi, src, w_src, s_src, x_src, q_src):
     """Behaviour action: PPR with probability ``psi`` (``u_reuse < psi``), else epsilon-greedy on ``q_sel``."""
     if use_ppr and u[U_REUSE] < psi:

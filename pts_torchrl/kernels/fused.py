@@ -85,7 +85,7 @@ class FusedState:
     theta: np.ndarray  # [B, A, F] float32 | float64
     traces: Traces  # Q traces, capacity C
     phi: np.ndarray  # [B, A, F] (dynamic PTS) or [B, 1, 1]
-    phi_traces: Traces  # Phi traces (dynamic PTS) or [B, 1]
+    phi_traces: Traces  # Phi traces (dynamic PTS with Q(lambda)) or [B, 1]; see ``FusedAgent.own_phi_traces``
     psi: np.ndarray  # [B] float64, PPR reuse probability
 
 
@@ -108,6 +108,12 @@ class FusedAgent:
     @property
     def n_actions(self) -> int:
         return N_ACTIONS[self.env.env]
+
+    @property
+    def own_phi_traces(self) -> bool:
+        """Whether Phi keeps its own trace list: dynamic PTS with Watkins Q(lambda). With SARSA(lambda), Phi's
+        traces equal Q's at every step (same replacement, decay, drop and clearing), so ``traces`` serves both."""
+        return self.shaping.mode == SHAPING_DYNAMIC and not self.learner.sarsa
 
     @classmethod
     def create(
@@ -182,7 +188,7 @@ class FusedAgent:
             theta=np.full((b, a, f), q0 / self.tiles.n_tilings, dtype=dtype),
             traces=allocate_traces(b, self.capacity, f),
             phi=np.zeros((b, a, f) if dynamic else (b, 1, 1), dtype=dtype),
-            phi_traces=allocate_traces(b, self.capacity, f) if dynamic else allocate_traces(b, 1, 1),
+            phi_traces=allocate_traces(b, self.capacity, f) if self.own_phi_traces else allocate_traces(b, 1, 1),
             psi=np.full(b, psi0),
         )
 
@@ -220,21 +226,25 @@ class FusedAgent:
             _expect(name, getattr(st, name), (b,), np.int64)
         _expect("ret", st.ret, (b,), np.float64)
         _expect("psi", st.psi, (b,), np.float64)
-        if st.theta.shape != (b, a, f) or st.theta.dtype not in (np.float32, np.float64):
+        if st.theta.shape != (b, a, f) or st.theta.dtype not in (np.float32, np.float64) \
+                or not st.theta.flags.c_contiguous:
             raise ValueError(f"theta must be float32/float64 {(b, a, f)}, got {st.theta.dtype} {st.theta.shape}")
         dynamic = self.shaping.mode == SHAPING_DYNAMIC
         _check_traces("traces", st.traces, b, self.capacity, f)
         if dynamic:
-            if st.phi.shape != (b, a, f) or st.phi.dtype not in (np.float32, np.float64):
+            if st.phi.shape != (b, a, f) or st.phi.dtype not in (np.float32, np.float64) or not st.phi.flags.c_contiguous:
                 raise ValueError(f"phi must be float32/float64 {(b, a, f)}")
+        if self.own_phi_traces:
             _check_traces("phi_traces", st.phi_traces, b, self.capacity, f)
-        elif st.phi.ndim != 3 or st.phi.shape[0] != b:
+        else:
+            _check_traces("phi_traces", st.phi_traces, b, 1, st.phi_traces.pos.shape[1])
+        if not dynamic and (st.phi.ndim != 3 or st.phi.shape[0] != b):
             raise ValueError("phi must be [B, 1, 1] (or larger) without dynamic PTS")
 
 
 def _expect(name: str, arr: np.ndarray, shape: tuple, dtype) -> None:
-    if arr.shape != shape or arr.dtype != dtype:
-        raise ValueError(f"{name} must be {np.dtype(dtype)} {shape}, got {arr.dtype} {arr.shape}")
+    if arr.shape != shape or arr.dtype != dtype or not arr.flags.c_contiguous:
+        raise ValueError(f"{name} must be C-contiguous {np.dtype(dtype)} {shape}, got {arr.dtype} {arr.shape}")
 
 
 def _check_traces(name: str, tr: Traces, b: int, capacity: int, f: int) -> None:

@@ -18,6 +18,8 @@ import math
 import numba as nb
 import numpy as np
 
+from pts_torchrl.kernels._jit import leaf
+
 MC2D = 0
 MC3D = 1
 CART_POLE = 2
@@ -73,7 +75,7 @@ def _mc_axis(x, v, push):
     return x, v
 
 
-@nb.njit(cache=True)
+@leaf
 def mc2d_step(s, a):
     """Mountain Car 2D; actions 0 Left, 1 Neutral, 2 Right; reward -1."""
     x, v = _mc_axis(s[0], s[1], a - 1)
@@ -84,7 +86,7 @@ def mc2d_step(s, a):
     return -1.0, x >= _MC_GOAL
 
 
-@nb.njit(cache=True)
+@leaf
 def mc3d_step(s, a):
     """Mountain Car 3D; actions 0 Neutral, 1 West, 2 East, 3 South, 4 North; reward -1."""
     px = -1 if a == 1 else (1 if a == 2 else 0)
@@ -102,7 +104,7 @@ def mc3d_step(s, a):
     return -1.0, x >= _MC_GOAL and y >= _MC_GOAL
 
 
-@nb.njit(cache=True)
+@leaf
 def cart_pole_step(s, a, p):
     """Cart Pole with constants ``p`` (``cart_pole_params``); actions 0 left, 1 right."""
     x, x_dot, theta, theta_dot = s[0], s[1], s[2], s[3]
@@ -132,7 +134,7 @@ def cart_pole_step(s, a, p):
     return (-1.0 if terminated else 0.0), terminated
 
 
-@nb.njit(cache=True)
+@leaf
 def env_step(env, s, a, p):
     """Dispatch on the env id (``MC2D``, ``MC3D``, ``CART_POLE``); returns ``(reward, terminated)``."""
     if env == MC2D:

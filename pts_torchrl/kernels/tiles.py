@@ -9,8 +9,9 @@ from __future__ import annotations
 import math
 from typing import Literal, NamedTuple
 
-import numba as nb
 import numpy as np
+
+from pts_torchrl.kernels._jit import leaf
 
 
 class TileParams(NamedTuple):
@@ -64,19 +65,21 @@ def make_tiles(
     return TileParams(int(n_tilings), int(n), lows, highs, float(n) / (highs - lows), offsets)
 
 
-@nb.njit(cache=True)
+@leaf
 def tile_features(tp, s, out):
-    """Write the ``n_tilings`` active feature indices of state ``s`` (float64 ``[d]``) into ``out``."""
+    """Write the ``n_tilings`` active feature indices of state ``s`` (float64 ``[d]``) into ``out``.
+
+    Dimension-outer loop: ``z_j`` is computed once per dimension, then added to every tiling's index.
+    """
     d = tp.lows.shape[0]
     n = tp.n
     width = n + 1
     per_tiling = width**d
     for k in range(tp.n_tilings):
-        flat = 0
-        stride = 1
-        for j in range(d):
-            z = (min(max(s[j], tp.lows[j]), tp.highs[j]) - tp.lows[j]) * tp.scale[j]
-            c = min(int(math.floor(z + tp.offsets[k, j])), n)
-            flat += c * stride
-            stride *= width
-        out[k] = k * per_tiling + flat
+        out[k] = k * per_tiling
+    stride = 1
+    for j in range(d):
+        z = (min(max(s[j], tp.lows[j]), tp.highs[j]) - tp.lows[j]) * tp.scale[j]
+        for k in range(tp.n_tilings):
+            out[k] += min(int(math.floor(z + tp.offsets[k, j])), n) * stride
+        stride *= width

@@ -11,7 +11,7 @@ entry per feature suffices. Every operation costs O(live entries), never O(n_fea
 """
 from __future__ import annotations
 
-import numba as nb
+from pts_torchrl.kernels._jit import leaf
 
 
 def trace_capacity(n_tilings: int, gamma: float, lam: float, threshold: float, n_features: int) -> int:
@@ -34,7 +34,7 @@ def trace_capacity(n_tilings: int, gamma: float, lam: float, threshold: float, n
     return min(n_tilings * (decays + 1), n_features)
 
 
-@nb.njit(cache=True)
+@leaf
 def trace_replace(feat, act, val, pos, count, x, a):
     """Set the traces of the active features ``x`` under action ``a`` to 1 (others' to 0); returns the count."""
     for k in range(x.shape[0]):
@@ -50,7 +50,7 @@ def trace_replace(feat, act, val, pos, count, x, a):
     return count
 
 
-@nb.njit(cache=True)
+@leaf
 def trace_update_decay(w, feat, act, val, pos, count, step, gl, threshold):
     """``w[act, feat] += step * val``; ``val *= gl``; drop entries under ``threshold``; returns the count.
 
@@ -75,7 +75,7 @@ def trace_update_decay(w, feat, act, val, pos, count, step, gl, threshold):
     return count
 
 
-@nb.njit(cache=True)
+@leaf
 def trace_update_cut(w, feat, act, val, pos, count, step):
     """``w[act, feat] += step * val`` then clear the live list; returns 0."""
     for i in range(count):
@@ -85,9 +85,62 @@ def trace_update_cut(w, feat, act, val, pos, count, step):
     return 0
 
 
-@nb.njit(cache=True)
+@leaf
 def trace_clear(feat, pos, count):
     """Clear the live list (``e <- 0``); returns 0."""
     for i in range(count):
         pos[feat[i]] = -1
     return 0
+
+
+@leaf
+def trace_update_decay2(w, w2, feat, act, val, pos, count, step, step2, gl, threshold):
+    """``trace_update_decay`` for two weight tables sharing one trace list (``w2 += step2 * val`` too)."""
+    for i in range(count - 1, -1, -1):
+        f = feat[i]
+        a = act[i]
+        v = val[i]
+        w[a, f] += step * v
+        w2[a, f] += step2 * v
+        v *= gl
+        if v < threshold:
+            pos[f] = -1
+            count -= 1
+            if i != count:
+                g = feat[count]
+                feat[i] = g
+                act[i] = act[count]
+                val[i] = val[count]
+                pos[g] = i
+        else:
+            val[i] = v
+    return count
+
+
+@leaf
+def trace_update_cut2(w, w2, feat, act, val, pos, count, step, step2):
+    """``trace_update_cut`` for two weight tables sharing one trace list."""
+    for i in range(count):
+        f = feat[i]
+        w[act[i], f] += step * val[i]
+        w2[act[i], f] += step2 * val[i]
+        pos[f] = -1
+    return 0
+
+
+@leaf
+def value_after_update(w, x, a, act, val, pos, step, tmp):
+    """``sum_k w[a, x_k]`` as it will read after ``w += step * e``, bit for bit, without writing ``w``.
+
+    ``tmp`` is a one-element array of ``w``'s dtype, so each term is rounded as the stored weight will be.
+    """
+    acc = 0.0
+    for k in range(x.shape[0]):
+        f = x[k]
+        i = pos[f]
+        if i >= 0 and act[i] == a:
+            tmp[0] = w[a, f] + step * val[i]
+            acc += tmp[0]
+        else:
+            acc += w[a, f]
+    return acc

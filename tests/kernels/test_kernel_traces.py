@@ -110,3 +110,22 @@ def test_capacity():
     assert trace_capacity(14, 1.0, 0.95, 1e-3, 10**6) == 14 * 135
     assert trace_capacity(32, 1.0, 0.95, 1e-3, 100) == 100
     assert trace_capacity(4, 1.0, 1.0, 1e-3, 77) == 77
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_value_after_update_reads_like_the_updated_table(dtype):
+    """The shared-list SARSA(lambda)+PTS path reads Phi_new(x', a') before writing it: bit for bit the same."""
+    from pts_torchrl.kernels.behaviour import linear_value
+    from pts_torchrl.kernels.traces import value_after_update
+
+    rng = np.random.default_rng(5)
+    sp = Sparse(rng.normal(size=(A, F)), True, 0.1, 1.0, 0.9, 1e-3)
+    w = rng.normal(size=(A, F)).astype(dtype)
+    for _ in range(200):
+        x = np.arange(N_TILINGS) * PER_TILING + rng.integers(0, PER_TILING, N_TILINGS)
+        sp.count = trace_replace(sp.feat, sp.act, sp.val, sp.pos, sp.count, x, int(rng.integers(A)))
+        x2 = np.arange(N_TILINGS) * PER_TILING + rng.integers(0, PER_TILING, N_TILINGS)
+        a2, step = int(rng.integers(A)), float(rng.normal())
+        predicted = value_after_update(w, x2, a2, sp.act, sp.val, sp.pos, step, np.empty(1, dtype))
+        sp.count = trace_update_decay(w, sp.feat, sp.act, sp.val, sp.pos, sp.count, step, 0.9, 1e-3)
+        assert predicted == linear_value(w, x2, a2)
