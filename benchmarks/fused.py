@@ -7,6 +7,7 @@ Cases (SPEC section 3 parameters):
 - ``heavy_cp_q_lambda_pts``: Heavy Cart Pole, Q(lambda) + dynamic PTS, 32 tilings of 10^4,
   source = Cart Pole Q(lambda) with static shaping after 25 episodes.
 
+Without ``--case`` every case runs in float64, and Heavy Cart Pole also in float32 (weights, Phi and source).
 Each case runs in its own process (peak RSS is per process). Timed: ``torch.rand`` draw chunks plus
 ``FusedAgent.run_chunk``, after one warm-up chunk (numba compilation is cached on disk). Agent-steps/s is the
 median of 3 repeats; ``agent_steps_per_cpu_s`` divides by the process's CPU time instead
@@ -108,9 +109,12 @@ def main() -> None:
     ap.add_argument("--json", action="store_true", help="one JSON object per line")
     args = ap.parse_args()
     if args.case is None:
-        for case in CASES:
+        runs = [(case, args.dtype) for case in CASES]
+        if args.dtype == "float64":
+            runs.append(("heavy_cp_q_lambda_pts", "float32"))
+        for case, dtype in runs:
             cmd = [sys.executable, __file__, "--case", case, "--batch", str(args.batch), "--rows", str(args.rows),
-                   "--chunks", str(args.chunks), "--dtype", args.dtype] + (["--json"] if args.json else [])
+                   "--chunks", str(args.chunks), "--dtype", dtype] + (["--json"] if args.json else [])
             subprocess.run(cmd, check=True)
         return
     res = run_case(args.case, args.batch, args.rows, args.chunks, np.dtype(args.dtype).type)

@@ -228,12 +228,14 @@ class FusedAgent:
         _expect("psi", st.psi, (b,), np.float64)
         if st.theta.shape != (b, a, f) or st.theta.dtype not in (np.float32, np.float64) \
                 or not st.theta.flags.c_contiguous:
-            raise ValueError(f"theta must be float32/float64 {(b, a, f)}, got {st.theta.dtype} {st.theta.shape}")
+            raise ValueError(f"theta must be C-contiguous float32/float64 {(b, a, f)}, got {st.theta.dtype} "
+                             f"{st.theta.shape}")
         dynamic = self.shaping.mode == SHAPING_DYNAMIC
         _check_traces("traces", st.traces, b, self.capacity, f)
         if dynamic:
-            if st.phi.shape != (b, a, f) or st.phi.dtype not in (np.float32, np.float64) or not st.phi.flags.c_contiguous:
-                raise ValueError(f"phi must be float32/float64 {(b, a, f)}")
+            if st.phi.shape != (b, a, f) or st.phi.dtype not in (np.float32, np.float64) \
+                    or not st.phi.flags.c_contiguous:
+                raise ValueError(f"phi must be C-contiguous float32/float64 {(b, a, f)}")
         if self.own_phi_traces:
             _check_traces("phi_traces", st.phi_traces, b, self.capacity, f)
         else:

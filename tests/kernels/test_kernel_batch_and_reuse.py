@@ -17,8 +17,8 @@ SRC_TILES = make_tiles(4, 10, *MC)
 
 def mc3d_agent(batch, source_w, start, *, epsilon=0.05, ppr_decay=0.99, cap=4000):
     return FusedAgent.create("mc3d", make_tiles(4, 6, *MC3), batch=batch, algorithm="sarsa_lambda", alpha=0.2 / 4,
-                             gamma=1.0, lam=0.95, epsilon=epsilon, cap=cap, start=start, shaping="dynamic", beta=0.5 / 4,
-                             source_weights=source_w, source_tiles=SRC_TILES, mapping=mountain_car_3d_from_2d(),
+                             gamma=1.0, lam=0.95, epsilon=epsilon, cap=cap, start=start, shaping="dynamic",
+                             beta=0.5 / 4, source_weights=source_w, source_tiles=SRC_TILES, mapping=mountain_car_3d_from_2d(),
                              ppr_decay=ppr_decay)
 
 

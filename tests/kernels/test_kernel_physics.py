@@ -69,7 +69,7 @@ def test_cart_pole_clips_velocities():
 def test_mountain_car_3d_axes_follow_the_2d_law():
     rng = np.random.default_rng(2)
     for _ in range(2000):
-        s = np.array([rng.uniform(-1.2, 0.5), rng.uniform(-0.07, 0.07), rng.uniform(-1.2, 0.5), rng.uniform(-0.07, 0.07)])
+        s = rng.uniform([-1.2, -0.07, -1.2, -0.07], [0.5, 0.07, 0.5, 0.07])
         a = int(rng.integers(5))
         push_x = {1: 0, 2: 2}.get(a, 1)  # 2D action index with the same push along x
         push_y = {3: 0, 4: 2}.get(a, 1)
