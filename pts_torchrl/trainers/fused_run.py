@@ -86,13 +86,15 @@ class FusedRun:
         return int(self.steps.sum(dtype=np.int64) + self.state.t[self.state.episodes < self.episodes].sum())
 
     def advance(self, seconds: float) -> int:
-        """Run whole chunks for about ``seconds`` (or until finished); returns the agent-steps taken."""
+        """Run whole chunks (at least one) for about ``seconds``, or until finished; returns the agent-steps taken."""
         deadline, before = time.monotonic() + seconds, self._agent_steps()
-        while not self.finished and time.monotonic() < deadline:
+        while not self.finished:
             self.finished = self.agent.run_chunk(self.state, self.chunk, self.episodes, self.steps, self.returns)
             if not self.finished:
                 self.chunk = self.draws.next_chunk().numpy()
                 self.state.cursor[:] = 0
+            if time.monotonic() >= deadline:
+                break
         return self._agent_steps() - before
 
     def results(self) -> tuple[np.ndarray, np.ndarray, torch.Tensor]:

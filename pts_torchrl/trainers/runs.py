@@ -93,13 +93,15 @@ class TorchRun:
         return int(self.trainer.episode.sum())
 
     def advance(self, seconds: float) -> int:
-        """Step for about ``seconds`` (or until finished); returns the agent-steps taken."""
+        """Step (at least 64 steps) for about ``seconds``, or until finished; returns the agent-steps taken."""
         deadline, before = time.monotonic() + seconds, self.trainer.agent_steps
-        while not self.trainer.finished and time.monotonic() < deadline:
+        while not self.trainer.finished:
             for _ in range(64):
                 if self.trainer.finished:
                     break
                 self.trainer.step()
+            if time.monotonic() >= deadline:
+                break
         return self.trainer.agent_steps - before
 
     def results(self) -> tuple[np.ndarray, np.ndarray, torch.Tensor]:

@@ -1,0 +1,146 @@
+"""The ``pts-torchrl`` command: run, reproduce, resume and report experiments.
+
+    pts-torchrl run CONFIG [--profile quick|paper] [--set key=value ...] [--out DIR] [--force] [--quiet]
+    pts-torchrl reproduce {mountain-car,cart-pole,mario,all} [--profile ...] [--out DIR] [--force] [--quiet]
+    pts-torchrl resume DIR [--quiet]
+    pts-torchrl report DIR
+"""
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+import time
+from pathlib import Path
+
+CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
+FAMILY_CONFIGS = {"mountain-car": "mountain_car.yaml", "cart-pole": "cart_pole.yaml", "mario": "mario.yaml"}
+
+
+class UserError(Exception):
+    """A mistake the user can fix; printed as one line, exit status 2."""
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="pts-torchrl", description="Policy Transfer using Reward Shaping "
+                                     "(Brys et al. 2015): run and reproduce the paper's experiments.")
+    verbs = parser.add_subparsers(dest="verb", required=True)
+    run = verbs.add_parser("run", help="run one experiment config")
+    run.add_argument("config", help="a YAML file (see configs/ and docs/configs.md)")
+    reproduce = verbs.add_parser("reproduce", help="run a paper experiment family and write its report")
+    reproduce.add_argument("family", choices=[*FAMILY_CONFIGS, "all"])
+    for sub in (run, reproduce):
+        sub.add_argument("--profile", default=None, help="a profile of the config (quick, the default, or paper)")
+        sub.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                         help="override a config value, e.g. --set trials=5 --set target.episodes=50")
+        sub.add_argument("--out", default=None, help="results directory (default results/<experiment>-<profile>)")
+        sub.add_argument("--force", action="store_true", help="replace an existing results directory")
+        sub.add_argument("--quiet", action="store_true", help="no progress bar")
+    resume = verbs.add_parser("resume", help="finish an interrupted run from its checkpoints")
+    resume.add_argument("dir")
+    resume.add_argument("--quiet", action="store_true")
+    report = verbs.add_parser("report", help="(re)write stats.csv, the figures and REPORT.md of a results directory")
+    report.add_argument("dir")
+    return parser
+
+
+def _prepare_out(out: Path, force: bool) -> None:
+    if out.exists() and any(out.iterdir()):
+        if not force:
+            raise UserError(f"{out} already holds results; pass --force to replace them, --out for another "
+                            f"directory, or `pts-torchrl resume {out}` to finish an interrupted run")
+        shutil.rmtree(out)
+
+
+class _Progress:
+    """A tqdm bar over episodes with agent-steps/s; silent when quiet."""
+
+    def __init__(self, total: int, done: int, quiet: bool, label: str) -> None:
+        self.bar = None
+        if not quiet:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, initial=done, unit="ep", desc=label, dynamic_ncols=True)
+        self.steps, self.start = 0, time.monotonic()
+
+    def __call__(self, run_name: str, episodes: int, agent_steps: int) -> None:
+        self.steps += agent_steps
+        if self.bar is not None:
+            rate = self.steps / max(time.monotonic() - self.start, 1e-9)
+            self.bar.set_postfix_str(f"{run_name}, {rate:,.0f} agent-steps/s", refresh=False)
+            self.bar.update(episodes)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _execute(cfg, out: Path, quiet: bool, fresh: bool) -> Path:
+    from pts_torchrl.analysis.report import write_report
+    from pts_torchrl.trainers.experiment import Experiment
+
+    progress = _Progress(0, 0, True, "")
+    experiment = Experiment(cfg, out)
+    if fresh:
+        experiment.write_header()
+    progress = _Progress(experiment.total_episodes, experiment.finished_episodes(), quiet, cfg.experiment)
+    experiment.progress = progress
+    try:
+        experiment.run()
+    finally:
+        progress.close()
+    return write_report(out)
+
+
+def _run_config(path: Path, args) -> Path:
+    from pts_torchrl.config import load_config
+
+    cfg = load_config(path, args.profile, args.overrides)
+    out = Path(args.out) if args.out else Path("results") / f"{cfg.experiment}-{cfg.profile or 'base'}"
+    _prepare_out(out, args.force)
+    report = _execute(cfg, out, args.quiet, fresh=True)
+    print(f"{cfg.experiment}: results in {out}, report {report}")
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    from pts_torchrl.analysis.results import ResultsError
+    from pts_torchrl.config import ConfigError
+
+    try:
+        if args.verb == "run":
+            _run_config(Path(args.config), args)
+        elif args.verb == "reproduce":
+            families = list(FAMILY_CONFIGS) if args.family == "all" else [args.family]
+            base_out = args.out
+            for family in families:
+                if base_out and len(families) > 1:
+                    args.out = str(Path(base_out) / family)
+                _run_config(CONFIG_DIR / FAMILY_CONFIGS[family], args)
+        elif args.verb == "resume":
+            from pts_torchrl.config import load_config
+
+            out = Path(args.dir)
+            if not (out / "config.yaml").exists():
+                raise UserError(f"{out} is not a results directory (no config.yaml); start it with `pts-torchrl run`")
+            report = _execute(load_config(out / "config.yaml"), out, args.quiet, fresh=False)
+            print(f"resumed {out}, report {report}")
+        else:
+            from pts_torchrl.analysis.report import write_report
+
+            out = Path(args.dir)
+            if not (out / "episodes.csv").exists():
+                raise UserError(f"{out} has no episodes.csv; finish the run first (`pts-torchrl resume {out}`)")
+            print(f"report {write_report(out)}")
+    except (UserError, ConfigError, ResultsError, FileNotFoundError) as error:
+        print(f"pts-torchrl: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("pts-torchrl: interrupted; `pts-torchrl resume DIR` continues from the last checkpoint", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
