@@ -1,14 +1,16 @@
 """Watkins Q(lambda) and SARSA(lambda) with sparse replacing traces over a batched LinearQ."""
 from __future__ import annotations
 
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import torch
 from torch import nn
 
 from pts_torchrl.learners.td_errors import q_learning_td_error, sarsa_td_error
 from pts_torchrl.learners.traces import ReplacingTraces
-from pts_torchrl.modules.linear_q import LinearQ
+
+if TYPE_CHECKING:
+    from pts_torchrl.modules.linear_q import LinearQ
 
 Algorithm = Literal["q_lambda", "sarsa_lambda"]
 
@@ -30,6 +32,7 @@ class TDLambda(nn.Module):
 
     Example:
         >>> import torch
+        >>> from pts_torchrl.modules import LinearQ
         >>> q = LinearQ(1, n_actions=2, n_features=4, n_active=1)
         >>> learner = TDLambda(q, "q_lambda", alpha=0.5, gamma=1.0, lmbda=0.9)
         >>> features, nothing = torch.tensor([[2]]), torch.tensor([False])
