@@ -52,6 +52,7 @@ import os
 import pickle
 import platform
 import tempfile
+import zipfile
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
@@ -165,11 +166,15 @@ def read_artifact(path: PathLike) -> dict:
     if not path.is_file():
         raise ArtifactError(path, "no such artifact file" if not path.exists() else "not a regular file")
     try:
+        if not zipfile.is_zipfile(path):
+            raise ArtifactError(path, "corrupt or truncated file (not the zip archive that torch.save writes)")
         payload = torch.load(path, map_location="cpu", weights_only=True)
+    except ArtifactError:
+        raise
     except pickle.UnpicklingError as error:
         if "weights only" in str(error).lower():
-            raise ArtifactError(path, "the file holds objects other than tensors and plain types; refusing to load "
-                                      f"it (weights_only): {error}") from error
+            raise ArtifactError(path, "refusing to unpickle (weights_only): the file holds objects other than tensors "
+                                      f"and plain types, or is damaged: {error}") from error
         raise ArtifactError(path, f"corrupt or truncated file ({type(error).__name__}: {error})") from error
     except Exception as error:  # torch.load raises RuntimeError, EOFError, zipfile errors... on damaged files
         raise ArtifactError(path, f"corrupt or truncated file ({type(error).__name__}: {error})") from error
