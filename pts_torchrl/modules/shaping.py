@@ -22,8 +22,8 @@ class PolicyTransferShaping(TensorDictModuleBase):
 
         ``F = gamma Phi_{t+1}(s', a') - Phi_t(s, a)``  (``F = -Phi_t(s, a)`` at a terminal ``s'``),
 
-    which equals ``R_pi`` in expectation once Phi has converged. Q learned on ``r + F`` then tends to
-    ``Q - Phi``-like values of ``r + R_pi``: acting on Q alone (the paper's choice, the default) follows the
+    which equals ``R_pi`` in expectation once Phi has converged. Tabular Q-learning on ``r + F`` then converges towards
+    the optimal values of ``r + R_pi``: acting on Q alone (the paper's choice, the default) follows the
     advice and is *not* policy invariant; acting on ``Q + Phi`` (``corrected_selection`` in the trainer)
     recovers the unshaped SARSA policy (tests/transfer/test_transfer_invariance.py; Behboudian et al.
     2022). Order of one step: read ``Phi_t(s, a)``; update Phi
