@@ -3,7 +3,7 @@
 A plan of runs: the source task relearned for each transfer length (runs of the same seed, so the
 25-episode source of a trial is the first 25 episodes of its 100-episode source), then every
 (source length, method) on the target task with the source policy of that length. Each finished run
-is written to ``runs/``; a run in progress is checkpointed to ``checkpoint/`` every
+is written to ``runs/`` (and a source run's policy, an artifact, to ``policies/``); a run in progress is checkpointed to ``checkpoint/`` every
 ``checkpoint_every_s`` seconds, at a step boundary, atomically. ``episodes.csv`` is assembled from
 ``runs/`` in plan order, so an interrupted and resumed experiment writes the same file as an
 uninterrupted one.
@@ -22,7 +22,9 @@ import torch
 
 from pts_torchrl.analysis.results import curve_rows, write_episodes
 from pts_torchrl.config import ExperimentConfig, dump_config
+from pts_torchrl.modules.artifact import load_source_policy, save_source_policy
 from pts_torchrl.trainers.checkpoint import load_checkpoint, save_atomic
+from pts_torchrl.trainers.factories import make_source_policy
 from pts_torchrl.trainers.fused_run import FusedRun
 from pts_torchrl.trainers.runs import RunSetup, RunSpec, TorchRun
 
@@ -41,6 +43,17 @@ def plan_runs(cfg: ExperimentConfig) -> list[RunSpec]:
         for method in cfg.transfer.methods:
             plan.append(RunSpec("target", k, method, derived_seed(cfg.seed, f"target-{k}-{method}"), cfg.target.episodes))
     return plan
+
+
+def make_run(setup: RunSetup):
+    """The run of a setup on the config's backend (Mario's fused path is its own kernel)."""
+    if setup.cfg.engine.backend != "fused":
+        return TorchRun(setup)
+    if setup.task.env.name == "mario":
+        from pts_torchrl.trainers.mario_fused_run import MarioFusedRun
+
+        return MarioFusedRun(setup)
+    return FusedRun(setup)
 
 
 def versions() -> dict[str, str]:
@@ -86,6 +99,10 @@ class Experiment:
     def result_path(self, spec: RunSpec) -> Path:
         return self.out_dir / "runs" / f"{spec.name}.pt"
 
+    def policy_path(self, source_episodes: int) -> Path:
+        """The transferred policy after ``source_episodes`` source episodes, one greedy Q per trial."""
+        return self.out_dir / "policies" / f"source-{source_episodes}.pt"
+
     def finished_episodes(self) -> int:
         """Episodes of the runs already finished (for a resumed progress bar)."""
         return sum(spec.episodes * self.cfg.trials for spec in self.plan if self.result_path(spec).exists())
@@ -101,12 +118,12 @@ class Experiment:
         cfg = self.cfg
         if spec.phase == "source":
             return RunSetup(cfg.source, cfg.source.learner, spec, cfg, None)
-        source = load_checkpoint(self.result_path(RunSpec("source", 0, "base", self.plan[0].seed, spec.source_episodes)))
-        return RunSetup(cfg.target, cfg.target_learner(spec.method), spec, cfg, source["weights"])
+        policy, _ = load_source_policy(self.policy_path(spec.source_episodes), expected_env=cfg.source.env.name)
+        return RunSetup(cfg.target, cfg.target_learner(spec.method), spec, cfg, policy.q.weight)
 
     def _run_one(self, spec: RunSpec) -> None:
         setup = self._setup(spec)
-        run = (FusedRun if self.cfg.engine.backend == "fused" else TorchRun)(setup)
+        run = make_run(setup)
         checkpoint = self.out_dir / "checkpoint" / f"{spec.name}.pt"
         if checkpoint.exists():
             run.load_state_dict(load_checkpoint(checkpoint))
@@ -122,9 +139,11 @@ class Experiment:
                 save_atomic(run.state_dict(), checkpoint)
                 last_checkpoint = time.monotonic()
         steps, returns, weights = run.results()
-        keep = spec.phase == "source" and spec.episodes in self.cfg.transfer.source_episodes
-        save_atomic({"steps": torch.from_numpy(steps), "returns": torch.from_numpy(returns),
-                     "weights": weights if keep else None}, self.result_path(spec))
+        if spec.phase == "source" and spec.episodes in self.cfg.transfer.source_episodes:
+            policy = make_source_policy(self.cfg.source.features, weights)
+            save_source_policy(self.policy_path(spec.episodes), policy, source_env=self.cfg.source.env.name,
+                               episodes=spec.episodes, seed=spec.seed, extra={"experiment": self.cfg.experiment})
+        save_atomic({"steps": torch.from_numpy(steps), "returns": torch.from_numpy(returns)}, self.result_path(spec))
         checkpoint.unlink(missing_ok=True)
 
     def write_episodes(self) -> Path:

@@ -6,6 +6,7 @@ import pytest
 import torch
 
 from pts_torchrl.config import load_config
+from pts_torchrl.modules import load_source_policy
 from pts_torchrl.trainers.experiment import Experiment, plan_runs
 from pts_torchrl.trainers.fused_run import FusedRun
 from pts_torchrl.trainers.runs import RunSetup, RunSpec, TorchRun
@@ -53,7 +54,10 @@ def test_source_runs_of_different_lengths_share_their_prefix(tmp_path):
     short = torch.load(tmp_path / "runs" / "source-5.pt", weights_only=True)
     long = torch.load(tmp_path / "runs" / "source-12.pt", weights_only=True)
     assert torch.equal(short["steps"], long["steps"][:, :5])
-    assert short["weights"].shape == long["weights"].shape and not torch.equal(short["weights"], long["weights"])
+    policy_5, metadata = load_source_policy(experiment.policy_path(5), expected_env="mountain_car_2d")
+    policy_12, _ = load_source_policy(experiment.policy_path(12))
+    assert metadata["episodes"] == 5 and metadata["seed"] == plan_runs(cfg)[0].seed
+    assert policy_5.q.weight.shape == (3, 3, 1694) and not torch.equal(policy_5.q.weight, policy_12.q.weight)
 
 
 @pytest.mark.parametrize("backend", ["fused", "torch"])

@@ -1,0 +1,21 @@
+"""The README's Python examples run as written."""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import torch
+
+README = Path(__file__).resolve().parent.parent / "README.md"
+
+
+def test_the_readme_python_blocks_run_and_learn():
+    torch.set_num_threads(1)
+    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+    assert len(blocks) == 2
+    namespace: dict = {}
+    for block in blocks:
+        exec(compile(block, str(README), "exec"), namespace)
+    assert namespace["rollout"]["action"].shape == (8, 100)
+    steps = namespace["log"].steps
+    assert steps.shape == (8, 10) and bool((steps > 0).all())
