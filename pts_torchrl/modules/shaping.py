@@ -15,8 +15,9 @@ from pts_torchrl.modules.transition import Transition
 class PolicyTransferShaping(TensorDictModuleBase):
     """Dynamic potential-based shaping that expresses a transferred policy (Harutyunyan et al. 2015).
 
-    The secondary reward is the source policy's agreement with the target action,
-    ``R_pi(s, a) = sum_i p_i pi_src(chi_S,i(s), chi_A(a))``. A secondary value function Phi
+    The secondary reward is the source policy's agreement with the target action, averaged over the
+    state-mapping alternatives (all of them, whatever PPR's sampling probabilities),
+    ``R_pi(s, a) = mean_i pi_src(chi_S,i(s), chi_A(a))``. A secondary value function Phi
     (a :class:`LinearQ` over the learner's features, starting at 0) is learned on-policy by
     SARSA(lambda) with step size ``beta`` on ``-R_pi``; the learner receives
 
@@ -63,9 +64,9 @@ class PolicyTransferShaping(TensorDictModuleBase):
         """``R_pi(s, a)`` ``[B]`` for target observations ``[B, d]`` and target actions ``[B]``."""
         source_action = self.mapping.action_map[action][:, None]
         total = torch.zeros(observation.shape[0], dtype=torch.float64)
-        for p, state_map in zip(self.mapping.state_probabilities.tolist(), self.mapping.state_maps):
-            total = total + p * self.source_policy.action_weights(state_map(observation)).gather(1, source_action).squeeze(1)
-        return total
+        for state_map in self.mapping.state_maps:
+            total = total + self.source_policy.action_weights(state_map(observation)).gather(1, source_action).squeeze(1)
+        return total / len(self.mapping.state_maps)
 
     def shaping(self, features: torch.Tensor, action: torch.Tensor, observation: torch.Tensor,
                 next_features: torch.Tensor, next_action: torch.Tensor, next_observation: torch.Tensor,
