@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from pts_torchrl.envs._batched_env import BatchedClassicControlEnv, StartMode
 from pts_torchrl.envs.cart_pole import CartPoleEnv, CartPoleParams, cart_pole_start, cart_pole_step
+from pts_torchrl.envs.mario import MarioEnv, MarioParams
 from pts_torchrl.envs.mountain_car import (
     MountainCarEnv,
     MountainCarParams,
@@ -25,6 +26,8 @@ __all__ = [
     "BatchedClassicControlEnv",
     "CartPoleEnv",
     "CartPoleParams",
+    "MarioEnv",
+    "MarioParams",
     "MountainCar3DEnv",
     "MountainCar3DParams",
     "MountainCarEnv",

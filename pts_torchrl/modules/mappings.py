@@ -120,3 +120,31 @@ def mountain_car_3d_to_2d() -> InterTaskMapping:
         reuse_actions=_tensor([[1, 3], [0, 0], [2, 4]], torch.int64),
         reuse_probabilities=_tensor([[0.5, 0.5], [1.0, 0.0], [0.5, 0.5]], torch.float64),
     )
+
+
+def mario_drop_enemies(n_actions: int = 12) -> InterTaskMapping:
+    """Mario with enemies (target) -> Mario without enemies (source), Brys et al. 2015 section 4.3.
+
+    chi_S keeps the four booleans of the tabular state index ``[B, 1]`` and sets the enemy part to
+    "none" (:func:`~pts_torchrl.envs.mario.abstraction.mario_source_state`); the 12 actions map to
+    themselves (chi_A and rho_A are the identity).
+
+    Example:
+        >>> import torch
+        >>> m = mario_drop_enemies()
+        >>> m.state_maps[0](torch.tensor([[442 * 5 + 17]])).tolist(), m.n_target_actions
+        ([[2651]], 12)
+    """
+    from pts_torchrl.envs.mario.abstraction import mario_source_state
+
+    def drop_enemies(observation: torch.Tensor) -> torch.Tensor:
+        return mario_source_state(observation)
+
+    drop_enemies.mario_source_state = True  # type: ignore[attr-defined]
+    return InterTaskMapping(
+        state_maps=(drop_enemies,),
+        state_probabilities=_tensor([1.0], torch.float64),
+        action_map=torch.arange(n_actions),
+        reuse_actions=torch.arange(n_actions)[:, None],
+        reuse_probabilities=torch.ones(n_actions, 1, dtype=torch.float64),
+    )

@@ -6,13 +6,24 @@ import torch
 from pts_torchrl.config.schema import EnvConfig, FeaturesConfig
 from pts_torchrl.envs import CartPoleEnv, MountainCar3DEnv, MountainCarEnv
 from pts_torchrl.modules import InterTaskMapping, LinearQ, TabularEncoder, TileCoder, identity_mapping, mountain_car_3d_to_2d
+from pts_torchrl.modules.mappings import mario_drop_enemies
 from pts_torchrl.modules.source_policy import GreedySourcePolicy
 
 DTYPES = {"float32": torch.float32, "float64": torch.float64}
 
 
 def make_env(cfg: EnvConfig, batch: int, seed: int, dtype: torch.dtype, device: str = "cpu"):
-    """The batched TorchRL environment of an :class:`EnvConfig` with ``batch`` copies."""
+    """The batched TorchRL environment of an :class:`EnvConfig` with ``batch`` copies.
+
+    Mario: ``max_episode_steps`` is the game's own time limit (a time-out is a death, a termination).
+    """
+    if cfg.name == "mario":
+        from pts_torchrl.envs.mario import MarioEnv
+
+        level = cfg.level
+        return MarioEnv(batch_size=batch, seed=seed, device=device, level_seed=level.seed, difficulty=level.difficulty,
+                        level_length=level.length, enemies=level.enemies, gaps=level.gaps,
+                        time_limit=cfg.max_episode_steps)
     common = dict(batch_size=batch, seed=seed, dtype=dtype, device=device, max_episode_steps=cfg.max_episode_steps,
                   start=cfg.start)
     if cfg.name == "mountain_car_2d":
@@ -21,7 +32,21 @@ def make_env(cfg: EnvConfig, batch: int, seed: int, dtype: torch.dtype, device: 
         return MountainCar3DEnv(**common)
     if cfg.name == "cart_pole":
         return CartPoleEnv(pole_mass=cfg.pole_mass if cfg.pole_mass is not None else 0.1, **common)
-    raise ValueError(f"environment {cfg.name!r} has no factory yet; known: mountain_car_2d, mountain_car_3d, cart_pole")
+    raise ValueError(f"environment {cfg.name!r} has no factory yet; known: mountain_car_2d, mountain_car_3d, cart_pole, "
+                     "mario")
+
+
+def make_task(env, encoder):
+    """The online loop's :class:`~pts_torchrl.trainers.task.Task` over ``env`` and its feature encoder."""
+    from pts_torchrl.envs.mario import MarioEnv
+
+    if isinstance(env, MarioEnv):
+        from pts_torchrl.trainers.mario_task import MarioTask
+
+        return MarioTask(env, encoder)
+    from pts_torchrl.trainers.task import ClassicControlTask
+
+    return ClassicControlTask(env, encoder)
 
 
 def make_encoder(cfg: FeaturesConfig) -> TileCoder | TabularEncoder:
@@ -37,7 +62,9 @@ def make_mapping(name: str, n_target_actions: int) -> InterTaskMapping:
         return mountain_car_3d_to_2d()
     if name == "identity":
         return identity_mapping(n_target_actions)
-    raise ValueError(f"mapping {name!r} has no factory yet; known: mountain_car_3d_to_2d, identity")
+    if name == "mario_drop_enemies":
+        return mario_drop_enemies(n_target_actions)
+    raise ValueError(f"mapping {name!r} has no factory yet; known: mountain_car_3d_to_2d, identity, mario_drop_enemies")
 
 
 def make_source_policy(features: FeaturesConfig, weights: torch.Tensor) -> GreedySourcePolicy:

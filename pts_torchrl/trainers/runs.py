@@ -12,9 +12,8 @@ from pts_torchrl.config.schema import ExperimentConfig, LearnerConfig, TaskConfi
 from pts_torchrl.learners.td_lambda import TDLambda
 from pts_torchrl.modules import EpsilonGreedy, LinearQ, PolicyReuse, PolicyTransferShaping, StatePotentialShaping
 from pts_torchrl.modules.shaping import cart_pole_angle_potential
-from pts_torchrl.trainers.factories import DTYPES, make_encoder, make_env, make_mapping, make_source_policy
+from pts_torchrl.trainers.factories import DTYPES, make_encoder, make_env, make_mapping, make_source_policy, make_task
 from pts_torchrl.trainers.online import OnlineTrainer
-from pts_torchrl.trainers.task import ClassicControlTask
 
 Phase = Literal["source", "target"]
 
@@ -62,8 +61,9 @@ class TorchRun:
         env = make_env(task_cfg.env, batch, setup.spec.seed + 1, dtype)
         encoder = make_encoder(task_cfg.features)
         self.env = env
+        task = make_task(env, encoder)
         n_active = task_cfg.features.n_active
-        q = LinearQ(batch, env.n_actions, encoder.n_features, n_active, learner_cfg.initial_value, dtype=dtype)
+        q = LinearQ(batch, task.n_actions, encoder.n_features, n_active, learner_cfg.initial_value, dtype=dtype)
         learner = TDLambda(q, learner_cfg.kind, learner_cfg.alpha, learner_cfg.gamma, learner_cfg.lmbda,
                            learner_cfg.trace_threshold)
         behaviour, shaping = EpsilonGreedy(learner_cfg.epsilon), None
@@ -72,7 +72,7 @@ class TorchRun:
         transfer = cfg.transfer
         if setup.uses_pts or setup.uses_ppr:
             source = make_source_policy(cfg.source.features, setup.source_weights)
-            mapping = make_mapping(transfer.mapping, env.n_actions)
+            mapping = make_mapping(transfer.mapping, task.n_actions)
         if setup.uses_ppr:
             behaviour = PolicyReuse(source, mapping, batch, learner_cfg.epsilon, transfer.ppr.psi, transfer.ppr.decay)
         if setup.uses_pts:
@@ -80,7 +80,7 @@ class TorchRun:
                                             learner_cfg.gamma, learner_cfg.lmbda, learner_cfg.trace_threshold,
                                             transfer.pts.static, dtype=dtype)
         corrected = setup.uses_pts and transfer.pts.corrected_selection and not transfer.pts.static
-        self.trainer = OnlineTrainer(ClassicControlTask(env, encoder), q, learner, behaviour, shaping,
+        self.trainer = OnlineTrainer(task, q, learner, behaviour, shaping,
                                      episodes=setup.spec.episodes, seed=setup.spec.seed,
                                      chunk_steps=cfg.engine.chunk_steps, corrected_selection=corrected)
 
@@ -95,13 +95,19 @@ class TorchRun:
     def advance(self, seconds: float) -> int:
         """Step (at least 64 steps) for about ``seconds``, or until finished; returns the agent-steps taken."""
         deadline, before = time.monotonic() + seconds, self.trainer.agent_steps
-        while not self.trainer.finished:
-            for _ in range(64):
-                if self.trainer.finished:
+        threads = torch.get_num_threads()
+        if getattr(self.trainer.task, "single_threaded", False):
+            torch.set_num_threads(1)  # tiny per-step tensors: intra-op threads only add synchronisation
+        try:
+            while not self.trainer.finished:
+                for _ in range(64):
+                    if self.trainer.finished:
+                        break
+                    self.trainer.step()
+                if time.monotonic() >= deadline:
                     break
-                self.trainer.step()
-            if time.monotonic() >= deadline:
-                break
+        finally:
+            torch.set_num_threads(threads)
         return self.trainer.agent_steps - before
 
     def results(self) -> tuple[np.ndarray, np.ndarray, torch.Tensor]:
@@ -110,12 +116,18 @@ class TorchRun:
 
     def state_dict(self) -> dict:
         t = self.trainer
-        return {"modules": t.state_dict(), "draws": t.draws.state_dict(), "state": t.state, "features": t.features,
-                "action": t.action, "agent_steps": t.agent_steps, "env_rng": self.env.generator.get_state()}
+        rng = getattr(self.env, "generator", None)  # Mario has no randomness; its state is a tuple of tensors
+        state = tuple(t.state) if isinstance(t.state, tuple) else t.state
+        return {"modules": t.state_dict(), "draws": t.draws.state_dict(), "state": state, "features": t.features,
+                "action": t.action, "agent_steps": t.agent_steps, "env_rng": None if rng is None else rng.get_state()}
 
     def load_state_dict(self, state: dict) -> None:
         t = self.trainer
         t.load_state_dict(state["modules"])
         t.draws.load_state_dict(state["draws"])
-        t.state, t.features, t.action, t.agent_steps = state["state"], state["features"], state["action"], state["agent_steps"]
-        self.env.generator.set_state(state["env_rng"])
+        task_state = state["state"]
+        if isinstance(t.state, tuple):
+            task_state = type(t.state)(*task_state)
+        t.state, t.features, t.action, t.agent_steps = task_state, state["features"], state["action"], state["agent_steps"]
+        if state["env_rng"] is not None:
+            self.env.generator.set_state(state["env_rng"])

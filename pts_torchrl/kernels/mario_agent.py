@@ -1,0 +1,556 @@
+"""The fused Mario agent: game tick + 7072-state abstraction + tabular Q(lambda) + PTS/PPR in one numba loop.
+
+The same agent-step contract (docs/architecture.md) as :mod:`pts_torchrl.kernels.agent`, for Mario:
+
+- the game tick is the numba kernel of :mod:`pts_torchrl.envs.mario.physics_numba` (equal to the torch
+  step), run on one-row views of the trial's state arrays;
+- the feature is the single tabular index of :func:`~pts_torchrl.envs.mario.abstraction.mario_state_index`
+  (one active feature, so the sparse trace list of :mod:`pts_torchrl.kernels.traces` holds at most
+  ``1 + L`` entries; ``L = 8`` for ``gamma lambda = 0.45``);
+- the source policy is greedy on the source Q table at ``chi_S(s) = mario_source_state(s)``
+  (``s - s % 442 + 441``), ``chi_A`` / ``rho_A`` come from the mapping (identity for Mario);
+- episodes end only by the game (win, death, time-out after ``time_limit`` ticks, counted as a death):
+  there is no truncation.
+
+One numba thread per trial (``prange``); a trial advances over its own rows ``cursor[b]:T`` of the
+draws chunk and stops consuming once it has finished its episodes.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numba as nb
+import numpy as np
+
+from pts_torchrl.envs.mario.abstraction import CELL_PX, N_ENEMY_CELLS, N_STATES, NONE_CELL, RADIUS, SIDE
+from pts_torchrl.envs.mario.level import LevelTensors
+from pts_torchrl.envs.mario.params import MarioParams
+from pts_torchrl.envs.mario.physics import ACTION_KEYS, FIRE, N_ACTIONS, MarioState
+from pts_torchrl.envs.mario.physics_numba import _constants, _kernel
+from pts_torchrl.kernels._jit import leaf
+from pts_torchrl.kernels.agent import SHAPING_DYNAMIC, SHAPING_NONE, SHAPING_STATIC, Traces
+from pts_torchrl.kernels.behaviour import (
+    N_DRAWS, U_REUSE, U_RHO, U_TIE, epsilon_greedy, greedy_tie, linear_value, linear_values, max_value, pick_in_row,
+)
+from pts_torchrl.kernels.traces import (
+    trace_capacity, trace_clear, trace_replace, trace_update_cut, trace_update_cut2, trace_update_decay,
+    trace_update_decay2, value_after_update,
+)
+
+_SHAPING_IDS = {"none": SHAPING_NONE, "dynamic": SHAPING_DYNAMIC, "static": SHAPING_STATIC}
+NO_CAP = np.iinfo(np.int64).max
+
+
+class MarioLevelArrays(NamedTuple):
+    """A level and the game's constants as the physics kernel takes them (all numba-passable)."""
+
+    kind3: np.ndarray
+    cellmap: np.ndarray
+    solid: np.ndarray
+    collect: np.ndarray
+    cell_value: np.ndarray
+    cell_is_item: np.ndarray
+    item_cell: np.ndarray
+    enemy_h: np.ndarray
+    w: int
+    h: int
+    n_cells: int
+    exit_x: np.float32
+    c: np.ndarray  # float32 constants of physics_numba._constants
+    ic: np.ndarray  # int64 constants
+    keys: np.ndarray  # [12, 4] bool: left, right, jump, speed
+
+
+class MarioArrays(NamedTuple):
+    """The fields of a :class:`~pts_torchrl.envs.mario.physics.MarioState` as numpy arrays (same order)."""
+
+    x: np.ndarray
+    y: np.ndarray
+    xa: np.ndarray
+    ya: np.ndarray
+    facing: np.ndarray
+    alive: np.ndarray
+    awake: np.ndarray
+    on_ground: np.ndarray
+    mode: np.ndarray
+    jump_time: np.ndarray
+    invulnerable: np.ndarray
+    may_jump: np.ndarray
+    can_shoot: np.ndarray
+    tick: np.ndarray
+    points: np.ndarray
+    cells: np.ndarray
+
+
+class MarioLearnerParams(NamedTuple):
+    sarsa: bool  # False: Watkins Q(lambda)
+    alpha: float
+    gamma: float
+    lam: float
+    epsilon: float
+    threshold: float
+    corrected: bool  # greedy choice on Q + Phi (PTS)
+    shaping: int  # SHAPING_NONE | SHAPING_DYNAMIC | SHAPING_STATIC
+    beta: float  # Phi's step size (dynamic PTS)
+    cap: int  # trainer cap (truncation); NO_CAP for Mario's own time limit
+
+
+class MarioSourceParams(NamedTuple):
+    """A source policy greedy on a tabular Q with chi_S = mario_source_state and the action maps."""
+
+    weights: np.ndarray  # [B, A_src, 7072] source Q per trial
+    chi_a: np.ndarray  # [A] int64: chi_A, target action -> source action
+    rho_a: np.ndarray  # [A_src, n_rho] int64: rho_A alternatives
+    rho_cum: np.ndarray  # [A_src, n_rho] float64 cumulative probabilities
+
+
+def level_arrays(level: LevelTensors, params: MarioParams) -> MarioLevelArrays:
+    """The numpy arrays of a level for the fused kernel."""
+    c, ic = _constants(params)
+    return MarioLevelArrays(level.kind3.numpy(), level.cell.numpy(), level.solid.numpy(), level.collect.numpy(),
+                            level.cell_value.numpy(), level.cell_is_item.numpy(), level.item_cell.numpy(),
+                            level.enemy_height.numpy(), int(level.width), int(level.height), int(level.n_cells),
+                            np.float32(level.exit_x), c, ic, ACTION_KEYS.numpy())
+
+
+def mario_arrays(state: MarioState) -> MarioArrays:
+    """Contiguous numpy copies of a (CPU) MarioState."""
+    return MarioArrays(*(np.ascontiguousarray(t.numpy()).copy() for t in state))
+
+
+@leaf
+def state_index(x, y, alive, awake, facing, on_ground, may_jump, can_shoot, mode, max_fireballs):
+    """Tabular state of row 0 of one copy's arrays: ``mario_state_index(**mario_observe(state))``, exactly.
+
+    The closest live awake enemy by float32 squared distance (the first on ties, as ``argmin``); its
+    offset in 13 px cells truncated toward zero; "none" when it lies outside [-10, 10]^2 or there is none.
+    """
+    n = x.shape[1]
+    f0 = n - max_fireballs
+    mx = x[0, 0]
+    my = y[0, 0]
+    best_j = -1
+    best = np.float32(0.0)
+    for j in range(1, f0):
+        if alive[0, j] and awake[0, j]:
+            dx = x[0, j] - mx
+            dy = y[0, j] - my
+            d = dx * dx + dy * dy
+            if best_j < 0 or d < best:
+                best = d
+                best_j = j
+    enemy = NONE_CELL
+    if best_j >= 0:
+        cx = math.trunc((x[0, best_j] - mx) / np.float32(CELL_PX))
+        cy = math.trunc((y[0, best_j] - my) / np.float32(CELL_PX))
+        if abs(cx) <= RADIUS and abs(cy) <= RADIUS:
+            enemy = SIDE * (cx + RADIUS) + (cy + RADIUS)
+    n_fire = 0
+    for k in range(f0, n):
+        if alive[0, k]:
+            n_fire += 1
+    shoot = can_shoot[0] and mode[0] == FIRE and n_fire < max_fireballs
+    flags = 8 * int(may_jump[0]) + 4 * int(on_ground[0, 0]) + 2 * int(facing[0, 0] > 0) + int(shoot)
+    return N_ENEMY_CELLS * flags + enemy
+
+
+@leaf
+def source_state(index):
+    """chi_S: the enemy part of a state index set to "none"."""
+    return index - index % N_ENEMY_CELLS + NONE_CELL
+
+
+@leaf
+def source_values(w_src, s_src, out):
+    for a in range(w_src.shape[0]):
+        out[a] = 0.0 + w_src[a, s_src]
+
+
+@leaf
+def r_pi_all(src, w_src, index, q_src, out):
+    """``out[a] = R_pi(s, a) = pi_src(chi_S(s), chi_A(a))``: 1 for every tied greedy source action."""
+    source_values(w_src, source_state(index), q_src)
+    m = max_value(q_src)
+    for a in range(out.shape[0]):
+        out[a] = 1.0 if q_src[src.chi_a[a]] == m else 0.0
+
+
+@leaf
+def behave(q_sel, index, u, epsilon, use_ppr, psi, src, w_src, q_src):
+    """PPR with probability psi (``rho_A(pi_src(chi_S(s)))``, source ties by ``u_tie``), else epsilon-greedy."""
+    if use_ppr and u[U_REUSE] < psi:
+        source_values(w_src, source_state(index), q_src)
+        a_src = greedy_tie(q_src, u[U_TIE])
+        return src.rho_a[a_src, pick_in_row(src.rho_cum, a_src, u[U_RHO])]
+    return epsilon_greedy(q_sel, epsilon, u[3], u[4], u[U_TIE])
+
+
+@leaf
+def _selection(q, pot, x, pw, lp, src, w_src, q_src, out):
+    """Values the greedy choice uses: ``q``, or ``q + Phi(x, .)`` when corrected (dynamic or static PTS)."""
+    if not lp.corrected or lp.shaping == SHAPING_NONE:
+        for a in range(q.shape[0]):
+            out[a] = q[a]
+        return
+    if lp.shaping == SHAPING_DYNAMIC:
+        linear_values(pw, x, pot)
+    else:
+        r_pi_all(src, w_src, x[0], q_src, pot)
+    for a in range(q.shape[0]):
+        out[a] = q[a] + pot[a]
+
+
+@nb.njit(cache=True)
+def _index_of(ms, max_fb):
+    return state_index(ms.x, ms.y, ms.alive, ms.awake, ms.facing, ms.on_ground, ms.may_jump, ms.can_shoot, ms.mode,
+                       max_fb)
+
+
+@nb.njit(cache=True)
+def _row(ms, b):
+    """One-row views ``[b:b+1]`` of every state array."""
+    return MarioArrays(ms.x[b:b + 1], ms.y[b:b + 1], ms.xa[b:b + 1], ms.ya[b:b + 1], ms.facing[b:b + 1],
+                       ms.alive[b:b + 1], ms.awake[b:b + 1], ms.on_ground[b:b + 1], ms.mode[b:b + 1],
+                       ms.jump_time[b:b + 1], ms.invulnerable[b:b + 1], ms.may_jump[b:b + 1], ms.can_shoot[b:b + 1],
+                       ms.tick[b:b + 1], ms.points[b:b + 1], ms.cells[b:b + 1])
+
+
+@nb.njit(cache=True)
+def _reset(row, ini):
+    """Row 0 of ``row`` set to row 0 of ``ini`` (the level's start)."""
+    row.x[0, :] = ini.x[0, :]
+    row.y[0, :] = ini.y[0, :]
+    row.xa[0, :] = ini.xa[0, :]
+    row.ya[0, :] = ini.ya[0, :]
+    row.facing[0, :] = ini.facing[0, :]
+    row.alive[0, :] = ini.alive[0, :]
+    row.awake[0, :] = ini.awake[0, :]
+    row.on_ground[0, :] = ini.on_ground[0, :]
+    row.mode[0] = ini.mode[0]
+    row.jump_time[0] = ini.jump_time[0]
+    row.invulnerable[0] = ini.invulnerable[0]
+    row.may_jump[0] = ini.may_jump[0]
+    row.can_shoot[0] = ini.can_shoot[0]
+    row.tick[0] = ini.tick[0]
+    row.points[0] = ini.points[0]
+    row.cells[0, :] = ini.cells[0, :]
+
+
+@nb.njit(cache=True)
+def _tick(lv, row, act1, rew1, term1):
+    _kernel(lv.kind3, lv.cellmap, lv.solid, lv.collect, lv.cell_value, lv.cell_is_item, lv.item_cell, lv.enemy_h,
+            lv.w, lv.h, lv.n_cells, lv.exit_x, lv.c, lv.ic, lv.keys, act1, row.x, row.y, row.xa, row.ya, row.facing,
+            row.alive, row.awake, row.on_ground, row.mode, row.jump_time, row.invulnerable, row.may_jump,
+            row.can_shoot, row.tick, row.points, row.cells, rew1, term1)
+
+
+@nb.njit(cache=True)
+def _run_trial(b, lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, episodes, theta, tr, phi, ptr, psi,
+               draws, cursor, max_episodes, steps_out, returns_out):
+    n_rows = draws.shape[0]
+    c = cursor[b]
+    ep = episodes[b]
+    if c >= n_rows or ep >= max_episodes:
+        return
+    n_actions = theta.shape[1]
+    max_fb = lv.ic[3]
+    gamma = lp.gamma
+    gl = gamma * lp.lam
+    dynamic = lp.shaping == SHAPING_DYNAMIC
+    static = lp.shaping == SHAPING_STATIC
+    shared = dynamic and lp.sarsa  # SARSA: e_phi == e at every step, one list serves both
+    row = _row(ms, b)
+    act1 = np.empty(1, np.int64)
+    rew1 = np.empty(1, np.float32)
+    term1 = np.empty(1, np.bool_)
+    x = np.empty(1, np.int64)
+    x_next = np.empty(1, np.int64)
+    q_next = np.empty(n_actions)
+    q_sel = np.empty(n_actions)
+    pot = np.empty(n_actions)
+    r_s = np.empty(n_actions)
+    r_n = np.empty(n_actions)
+    w_src = src.weights[b]
+    q_src = np.empty(w_src.shape[0])
+    w = theta[b]
+    feat, act, val, pos = tr.feat[b], tr.act[b], tr.val[b], tr.pos[b]
+    count = tr.count[b]
+    pw = phi[b]
+    tmp = np.empty_like(pw[0, :1])
+    pfeat, pact, pval, ppos = ptr.feat[b], ptr.act[b], ptr.val[b], ptr.pos[b]
+    pcount = ptr.count[b]
+    a = action[b]
+    tb = t[b]
+    rb = ret[b]
+    ps = psi[b]
+    x[0] = _index_of(row, max_fb)
+    while c < n_rows and ep < max_episodes:
+        u = draws[c, b]
+        act1[0] = a
+        _tick(lv, row, act1, rew1, term1)
+        r = rew1[0]
+        term = term1[0]
+        tb += 1
+        done = term or tb >= lp.cap
+        cont = 0.0 if term else 1.0
+        x_next[0] = _index_of(row, max_fb)
+        linear_values(w, x_next, q_next)
+        _selection(q_next, pot, x_next, pw, lp, src, w_src, q_src, q_sel)
+        a_next = behave(q_sel, x_next[0], u[0], lp.epsilon, use_ppr, ps, src, w_src, q_src)
+        greedy = q_next[a_next] == max_value(q_next)
+        f_shape = 0.0
+        step_phi = 0.0
+        if shared:
+            phi_sa = linear_value(pw, x, a)
+            r_pi_all(src, w_src, x[0], q_src, r_s)
+            count = trace_replace(feat, act, val, pos, count, x, a)
+            step_phi = lp.beta * (-r_s[a] + gamma * cont * linear_value(pw, x_next, a_next) - phi_sa)
+            phi_next = value_after_update(pw, x_next, a_next, act, val, pos, step_phi, tmp)
+            f_shape = gamma * cont * phi_next - phi_sa
+        elif dynamic:
+            phi_sa = linear_value(pw, x, a)
+            r_pi_all(src, w_src, x[0], q_src, r_s)
+            pcount = trace_replace(pfeat, pact, pval, ppos, pcount, x, a)
+            delta_phi = -r_s[a] + gamma * cont * linear_value(pw, x_next, a_next) - phi_sa
+            pcount = trace_update_decay(pw, pfeat, pact, pval, ppos, pcount, lp.beta * delta_phi, gl, lp.threshold)
+            f_shape = gamma * cont * linear_value(pw, x_next, a_next) - phi_sa
+        elif static:
+            r_pi_all(src, w_src, x[0], q_src, r_s)
+            r_pi_all(src, w_src, x_next[0], q_src, r_n)
+            f_shape = gamma * cont * r_n[a_next] - r_s[a]
+        q_sa = linear_value(w, x, a)
+        if not shared:
+            count = trace_replace(feat, act, val, pos, count, x, a)
+        target = q_next[a_next] if lp.sarsa else max_value(q_next)
+        delta = r + f_shape + gamma * cont * target - q_sa
+        if shared and done:
+            count = trace_update_cut2(w, pw, feat, act, val, pos, count, lp.alpha * delta, step_phi)
+        elif shared:
+            count = trace_update_decay2(w, pw, feat, act, val, pos, count, lp.alpha * delta, step_phi, gl,
+                                        lp.threshold)
+        elif done or not (lp.sarsa or greedy):
+            count = trace_update_cut(w, feat, act, val, pos, count, lp.alpha * delta)
+        else:
+            count = trace_update_decay(w, feat, act, val, pos, count, lp.alpha * delta, gl, lp.threshold)
+        rb += r
+        if done:
+            steps_out[b, ep] = tb
+            returns_out[b, ep] = rb
+            ep += 1
+            tb = 0
+            rb = 0.0
+            if dynamic and not shared:
+                pcount = trace_clear(pfeat, ppos, pcount)
+            if use_ppr:
+                ps *= ppr_decay
+            _reset(row, ini)
+            x_next[0] = _index_of(row, max_fb)
+            linear_values(w, x_next, q_next)
+            _selection(q_next, pot, x_next, pw, lp, src, w_src, q_src, q_sel)
+            a_next = behave(q_sel, x_next[0], u[1], lp.epsilon, use_ppr, ps, src, w_src, q_src)
+        x[0] = x_next[0]
+        a = a_next
+        c += 1
+    action[b] = a
+    t[b] = tb
+    ret[b] = rb
+    episodes[b] = ep
+    cursor[b] = c
+    tr.count[b] = count
+    ptr.count[b] = pcount
+    psi[b] = ps
+
+
+@nb.njit(cache=True, parallel=True)
+def run_chunk_kernel(lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, episodes, theta, tr, phi, ptr, psi,
+                     draws, cursor, max_episodes, steps_out, returns_out):
+    """Advance every trial over its remaining rows of ``draws`` ``[T, B, 2, 6]`` or until ``max_episodes``.
+
+    Numba's parallel regions take no tuples holding arrays: they are unpacked here, rebuilt per trial.
+    """
+    l0, l1, l2, l3, l4, l5, l6, l7, l8, l9, l10, l11, l12, l13, l14 = lv
+    m0, m1, m2, m3, m4, m5, m6, m7, m8, m9, m10, m11, m12, m13, m14, m15 = ms
+    i0, i1, i2, i3, i4, i5, i6, i7, i8, i9, i10, i11, i12, i13, i14, i15 = ini
+    s0, s1, s2, s3 = src
+    q0, q1, q2, q3, q4 = tr
+    p0, p1, p2, p3, p4 = ptr
+    for b in nb.prange(action.shape[0]):
+        _run_trial(b, MarioLevelArrays(l0, l1, l2, l3, l4, l5, l6, l7, l8, l9, l10, l11, l12, l13, l14),
+                   MarioArrays(m0, m1, m2, m3, m4, m5, m6, m7, m8, m9, m10, m11, m12, m13, m14, m15),
+                   MarioArrays(i0, i1, i2, i3, i4, i5, i6, i7, i8, i9, i10, i11, i12, i13, i14, i15),
+                   lp, MarioSourceParams(s0, s1, s2, s3), use_ppr, ppr_decay, action, t, ret, episodes, theta,
+                   Traces(q0, q1, q2, q3, q4), phi, Traces(p0, p1, p2, p3, p4), psi, draws, cursor, max_episodes,
+                   steps_out, returns_out)
+
+
+@nb.njit(cache=True)
+def initial_action_kernel(lv, ms, lp, src, use_ppr, action, theta, phi, psi, draws):
+    """``action[b] = behaviour(Q(x(s_b), .), s_b, draws[b])`` for the current state of every trial."""
+    n_actions = theta.shape[1]
+    x = np.empty(1, np.int64)
+    q = np.empty(n_actions)
+    q_sel = np.empty(n_actions)
+    pot = np.empty(n_actions)
+    q_src = np.empty(src.weights.shape[1])
+    for b in range(action.shape[0]):
+        row = _row(ms, b)
+        x[0] = _index_of(row, lv.ic[3])
+        linear_values(theta[b], x, q)
+        _selection(q, pot, x, phi[b], lp, src, src.weights[b], q_src, q_sel)
+        action[b] = behave(q_sel, x[0], draws[b], lp.epsilon, use_ppr, psi[b], src, src.weights[b], q_src)
+
+
+def state_indices_kernel_py(lv: MarioLevelArrays, ms: MarioArrays) -> np.ndarray:
+    """The tabular state of every copy (for tests and inspection)."""
+    return np.array([_index_of(_row(ms, b), lv.ic[3]) for b in range(ms.x.shape[0])], dtype=np.int64)
+
+
+def _allocate_traces(batch: int, capacity: int, n_features: int) -> Traces:
+    return Traces(np.zeros((batch, capacity), np.int32), np.zeros((batch, capacity), np.int32),
+                  np.zeros((batch, capacity)), np.zeros(batch, np.int64), np.full((batch, n_features), -1, np.int32))
+
+
+@dataclass
+class MarioFusedState:
+    """Every array the Mario loop mutates (B trials, A = 12 actions, F = 7072 states, C trace capacity)."""
+
+    game: MarioArrays  # the game state of every copy
+    action: np.ndarray  # [B] int64, the action chosen for the current state
+    t: np.ndarray  # [B] int64, step within the episode
+    ret: np.ndarray  # [B] float64, environment return (points) of the episode so far
+    episodes: np.ndarray  # [B] int64, finished episodes
+    cursor: np.ndarray  # [B] int64, next row of the draws chunk
+    theta: np.ndarray  # [B, A, F]
+    traces: Traces
+    phi: np.ndarray  # [B, A, F] (dynamic PTS) or [B, 1, 1]
+    phi_traces: Traces  # own Phi traces (dynamic PTS with Q(lambda)) or [B, 1]
+    psi: np.ndarray  # [B] float64
+
+
+@dataclass(frozen=True)
+class MarioFusedAgent:
+    """Fixed configuration of the fused Mario loop; build it with :meth:`create`.
+
+    Example:
+        >>> import numpy as np
+        >>> from pts_torchrl.envs.mario import MarioParams, generate_level
+        >>> from pts_torchrl.envs.mario.level import level_tensors
+        >>> p = MarioParams(time_limit=50)
+        >>> agent = MarioFusedAgent.create(level_tensors(generate_level(0, length=40, enemies=False), p), p,
+        ...                                batch=2, algorithm="q_lambda", alpha=0.01, gamma=0.9, lam=0.5,
+        ...                                epsilon=0.05)
+        >>> st = agent.allocate()
+        >>> rng = np.random.default_rng(0)
+        >>> agent.initial_action(st, rng.random((2, 6)))
+        >>> steps, returns = np.zeros((2, 2), np.int32), np.zeros((2, 2))
+        >>> while not agent.run_chunk(st, rng.random((64, 2, 2, 6)), 2, steps, returns):
+        ...     st.cursor[:] = 0
+        >>> steps.tolist()
+        [[50, 50], [50, 50]]
+    """
+
+    level: MarioLevelArrays
+    initial: MarioArrays  # one row: the level's start
+    learner: MarioLearnerParams
+    source: MarioSourceParams
+    ppr_decay: float | None
+    capacity: int
+    batch: int
+
+    n_actions = N_ACTIONS
+    n_features = N_STATES
+
+    @property
+    def own_phi_traces(self) -> bool:
+        return self.learner.shaping == SHAPING_DYNAMIC and not self.learner.sarsa
+
+    @classmethod
+    def create(cls, level: LevelTensors, params: MarioParams, *, batch: int, algorithm: str, alpha: float,
+               gamma: float, lam: float, epsilon: float, threshold: float = 1e-3, cap: int | None = None,
+               shaping: str = "none", beta: float = 0.0, corrected: bool = False,
+               source_weights: np.ndarray | None = None, chi_a: np.ndarray | None = None,
+               rho_a: np.ndarray | None = None, rho_prob: np.ndarray | None = None,
+               ppr_decay: float | None = None) -> MarioFusedAgent:
+        """``shaping``: "none", "dynamic" PTS or "static" PTS (``Phi = R_pi``); PTS and PPR (``ppr_decay``)
+        need ``source_weights`` ``[B, A_src, 7072]``; ``chi_a``, ``rho_a``, ``rho_prob`` default to identity.
+        ``cap`` is an extra trainer cap (truncation); ``None``: the game's time limit ends episodes."""
+        from pts_torchrl.envs.mario.physics import mario_initial_state
+
+        if algorithm not in ("q_lambda", "sarsa_lambda"):
+            raise ValueError(f"unknown algorithm {algorithm!r}")
+        if shaping not in _SHAPING_IDS:
+            raise ValueError(f"shaping must be one of {sorted(_SHAPING_IDS)}, got {shaping!r}")
+        needs_source = shaping != "none" or ppr_decay is not None
+        if needs_source:
+            if source_weights is None:
+                raise ValueError("PTS and PPR need source_weights")
+            if source_weights.shape[0] != batch or source_weights.shape[2] != N_STATES:
+                raise ValueError(f"source_weights must be [B={batch}, A_src, {N_STATES}], got {source_weights.shape}")
+            weights = np.ascontiguousarray(source_weights)
+        else:
+            weights = np.zeros((batch, N_ACTIONS, 1))
+        n_src = weights.shape[1]
+        chi_a = np.arange(N_ACTIONS) if chi_a is None else np.asarray(chi_a)
+        rho_a = np.arange(n_src)[:, None] if rho_a is None else np.asarray(rho_a)
+        rho_prob = np.ones(rho_a.shape) if rho_prob is None else np.asarray(rho_prob, dtype=np.float64)
+        rho_cum = np.cumsum(rho_prob, axis=1)
+        rho_cum[:, -1] = 1.0
+        if chi_a.shape != (N_ACTIONS,) or rho_a.shape[0] != n_src:
+            raise ValueError("chi_a must map the 12 target actions, rho_a every source action")
+        source = MarioSourceParams(weights, np.ascontiguousarray(chi_a, dtype=np.int64),
+                                   np.ascontiguousarray(rho_a, dtype=np.int64), np.ascontiguousarray(rho_cum))
+        learner = MarioLearnerParams(algorithm == "sarsa_lambda", float(alpha), float(gamma), float(lam),
+                                     float(epsilon), float(threshold), bool(corrected), _SHAPING_IDS[shaping],
+                                     float(beta), NO_CAP if cap is None else int(cap))
+        capacity = trace_capacity(1, gamma, lam, threshold, N_STATES)
+        initial = mario_arrays(mario_initial_state(level, params, 1))
+        return cls(level_arrays(level, params), initial, learner, source, None if ppr_decay is None else float(ppr_decay),
+                   capacity, int(batch))
+
+    def allocate(self, dtype=np.float64, q0: float = 0.0, psi0: float = 1.0) -> MarioFusedState:
+        """Fresh state: copies at the level's start, Q = ``q0``, Phi 0, empty traces, ``psi = psi0``."""
+        b, a, f = self.batch, N_ACTIONS, N_STATES
+        dynamic = self.learner.shaping == SHAPING_DYNAMIC
+        game = MarioArrays(*(np.ascontiguousarray(np.repeat(v, b, axis=0)) for v in self.initial))
+        return MarioFusedState(
+            game=game, action=np.zeros(b, np.int64), t=np.zeros(b, np.int64), ret=np.zeros(b),
+            episodes=np.zeros(b, np.int64), cursor=np.zeros(b, np.int64), theta=np.full((b, a, f), q0, dtype=dtype),
+            traces=_allocate_traces(b, self.capacity, f),
+            phi=np.zeros((b, a, f) if dynamic else (b, 1, 1), dtype=dtype),
+            phi_traces=_allocate_traces(b, self.capacity, f) if self.own_phi_traces else _allocate_traces(b, 1, 1),
+            psi=np.full(b, float(psi0)))
+
+    def initial_action(self, st: MarioFusedState, initial_draws: np.ndarray) -> None:
+        """``st.action`` = behaviour at the current states from ``initial_draws`` ``[B, 6]`` float64."""
+        draws = _as_draws(initial_draws, (self.batch, N_DRAWS))
+        initial_action_kernel(self.level, st.game, self.learner, self.source, self.ppr_decay is not None, st.action,
+                              st.theta, st.phi, st.psi, draws)
+
+    def run_chunk(self, st: MarioFusedState, draws: np.ndarray, max_episodes: int, steps_out: np.ndarray,
+                  returns_out: np.ndarray) -> bool:
+        """Advance every trial over rows ``st.cursor[b]:T`` of ``draws`` ``[T, B, 2, 6]`` until it has finished
+        ``max_episodes``; episode ``i``'s steps and points go to ``steps_out[b, i]`` (int32) and
+        ``returns_out[b, i]`` (float64). Returns whether every trial is finished. Set ``st.cursor[:] = 0``
+        before passing the next chunk."""
+        b = self.batch
+        draws = _as_draws(draws, (draws.shape[0], b, 2, N_DRAWS))
+        shape = (b, max_episodes)
+        if steps_out.shape != shape or steps_out.dtype != np.int32:
+            raise ValueError(f"steps_out must be int32 {shape}")
+        if returns_out.shape != shape or returns_out.dtype != np.float64:
+            raise ValueError(f"returns_out must be float64 {shape}")
+        if st.theta.shape != (b, N_ACTIONS, N_STATES) or not st.theta.flags.c_contiguous:
+            raise ValueError(f"theta must be C-contiguous {(b, N_ACTIONS, N_STATES)}")
+        run_chunk_kernel(self.level, st.game, self.initial, self.learner, self.source, self.ppr_decay is not None,
+                         0.0 if self.ppr_decay is None else self.ppr_decay, st.action, st.t, st.ret, st.episodes,
+                         st.theta, st.traces, st.phi, st.phi_traces, st.psi, draws, st.cursor, int(max_episodes),
+                         steps_out, returns_out)
+        return bool((st.episodes >= max_episodes).all())
+
+
+def _as_draws(draws: np.ndarray, shape: tuple) -> np.ndarray:
+    if draws.shape != shape or draws.dtype != np.float64:
+        raise ValueError(f"draws must be float64 {shape}, got {draws.dtype} {draws.shape}")
+    return np.ascontiguousarray(draws)
