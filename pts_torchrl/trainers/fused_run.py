@@ -7,8 +7,7 @@ import time
 import numpy as np
 import torch
 
-from pts_torchrl.kernels import FusedAgent, FusedState, Mapping, make_mapping, make_tiles, start_states
-from pts_torchrl.kernels.agent import Traces
+from pts_torchrl.kernels import FusedAgent, Mapping, make_mapping, make_tiles, start_states
 from pts_torchrl.modules import InterTaskMapping
 from pts_torchrl.trainers.draws import DrawStream
 from pts_torchrl.trainers.factories import make_env, make_mapping as make_torch_mapping
@@ -34,7 +33,77 @@ def _tiles(features):
     return make_tiles(features.n_tilings, features.tiles_per_dim, lows, highs, features.offsets)
 
 
-class FusedRun:
+class ChunkedFusedRun:
+    """What every fused run shares: the draw chunks, the outputs, ``advance``, results and state.
+
+    Subclasses build ``self.agent`` (with ``allocate``, ``initial_action`` and ``run_chunk``) and call
+    :meth:`_start` with its freshly allocated state.
+    """
+
+    def _start(self, setup: RunSetup, state) -> None:
+        batch = setup.cfg.trials
+        self.state = state
+        self.episodes = setup.spec.episodes
+        self.steps = np.zeros((batch, self.episodes), np.int32)
+        self.returns = np.zeros((batch, self.episodes), np.float64)
+        self.draws = DrawStream(setup.spec.seed, batch, setup.cfg.engine.chunk_steps)
+        self.agent.initial_action(self.state, self.draws.initial().numpy())
+        self.chunk = self.draws.next_chunk().numpy()
+        self.finished = False
+
+    @property
+    def episodes_done(self) -> int:
+        return int(self.state.episodes.sum())
+
+    def _agent_steps(self) -> int:
+        return int(self.steps.sum(dtype=np.int64) + self.state.t[self.state.episodes < self.episodes].sum())
+
+    def advance(self, seconds: float) -> int:
+        """Run whole chunks (at least one) for about ``seconds``, or until finished; returns the agent-steps taken."""
+        deadline, before = time.monotonic() + seconds, self._agent_steps()
+        torch_threads = torch.get_num_threads()
+        while not self.finished:
+            self.finished = self.agent.run_chunk(self.state, self.chunk, self.episodes, self.steps, self.returns)
+            # numba's OpenMP layer shares torch's libgomp and sets its thread count: give torch its own back
+            torch.set_num_threads(torch_threads)
+            if not self.finished:
+                self.chunk = self.draws.next_chunk().numpy()
+                self.state.cursor[:] = 0
+            if time.monotonic() >= deadline:
+                break
+        return self._agent_steps() - before
+
+    def results(self) -> tuple[np.ndarray, np.ndarray, torch.Tensor]:
+        """Steps ``[B, E]``, returns ``[B, E]`` and the final Q weights ``[B, A, F]``."""
+        return self.steps.astype(np.int64), self.returns.copy(), torch.from_numpy(self.state.theta.copy())
+
+    def state_dict(self) -> dict:
+        arrays = {}
+        for field in dataclasses.fields(self.state):
+            value = getattr(self.state, field.name)
+            if isinstance(value, tuple):
+                arrays.update({f"{field.name}.{k}": torch.from_numpy(v.copy()) for k, v in value._asdict().items()})
+            else:
+                arrays[field.name] = torch.from_numpy(np.array(value, copy=True))
+        return {"arrays": arrays, "steps": torch.from_numpy(self.steps.copy()),
+                "returns": torch.from_numpy(self.returns.copy()), "draws": self.draws.state_dict(),
+                "chunk": torch.from_numpy(self.chunk.copy()), "finished": self.finished}
+
+    def load_state_dict(self, state: dict) -> None:
+        arrays, values = state["arrays"], {}
+        for field in dataclasses.fields(self.state):
+            current = getattr(self.state, field.name)
+            if isinstance(current, tuple):
+                values[field.name] = type(current)(*(arrays[f"{field.name}.{k}"].numpy().copy() for k in current._fields))
+            else:
+                values[field.name] = arrays[field.name].numpy().copy()
+        self.state = type(self.state)(**values)
+        self.steps, self.returns = state["steps"].numpy().copy(), state["returns"].numpy().copy()
+        self.draws.load_state_dict(state["draws"])
+        self.chunk, self.finished = state["chunk"].numpy().copy(), state["finished"]
+
+
+class FusedRun(ChunkedFusedRun):
     """The same run as :class:`~pts_torchrl.trainers.runs.TorchRun`, computed by the fused kernels."""
 
     def __init__(self, setup: RunSetup) -> None:
@@ -68,58 +137,5 @@ class FusedRun:
             lam=learner.lmbda, epsilon=learner.epsilon, threshold=learner.trace_threshold,
             masspole=task.env.pole_mass or 0.1, cap=task.env.max_episode_steps,
             start=start_states(name, batch, offsets), shaping=shaping, **kwargs)
-        self.state = self.agent.allocate(NP_DTYPES[cfg.engine.dtype], q0=learner.initial_value,
-                                         psi0=cfg.transfer.ppr.psi if setup.uses_ppr else 1.0)
-        self.episodes = setup.spec.episodes
-        self.steps = np.zeros((batch, self.episodes), np.int32)
-        self.returns = np.zeros((batch, self.episodes), np.float64)
-        self.draws = DrawStream(setup.spec.seed, batch, cfg.engine.chunk_steps)
-        self.agent.initial_action(self.state, self.draws.initial().numpy())
-        self.chunk = self.draws.next_chunk().numpy()
-        self.finished = False
-
-    @property
-    def episodes_done(self) -> int:
-        return int(self.state.episodes.sum())
-
-    def _agent_steps(self) -> int:
-        return int(self.steps.sum(dtype=np.int64) + self.state.t[self.state.episodes < self.episodes].sum())
-
-    def advance(self, seconds: float) -> int:
-        """Run whole chunks (at least one) for about ``seconds``, or until finished; returns the agent-steps taken."""
-        deadline, before = time.monotonic() + seconds, self._agent_steps()
-        while not self.finished:
-            self.finished = self.agent.run_chunk(self.state, self.chunk, self.episodes, self.steps, self.returns)
-            if not self.finished:
-                self.chunk = self.draws.next_chunk().numpy()
-                self.state.cursor[:] = 0
-            if time.monotonic() >= deadline:
-                break
-        return self._agent_steps() - before
-
-    def results(self) -> tuple[np.ndarray, np.ndarray, torch.Tensor]:
-        return self.steps.astype(np.int64), self.returns.copy(), torch.from_numpy(self.state.theta.copy())
-
-    def state_dict(self) -> dict:
-        arrays = {}
-        for field in dataclasses.fields(FusedState):
-            value = getattr(self.state, field.name)
-            if isinstance(value, Traces):
-                arrays.update({f"{field.name}.{k}": torch.from_numpy(v.copy()) for k, v in value._asdict().items()})
-            else:
-                arrays[field.name] = torch.from_numpy(np.array(value, copy=True))
-        return {"arrays": arrays, "steps": torch.from_numpy(self.steps.copy()), "returns": torch.from_numpy(self.returns.copy()),
-                "draws": self.draws.state_dict(), "chunk": torch.from_numpy(self.chunk.copy()), "finished": self.finished}
-
-    def load_state_dict(self, state: dict) -> None:
-        arrays = state["arrays"]
-        values = {}
-        for field in dataclasses.fields(FusedState):
-            if f"{field.name}.feat" in arrays:
-                values[field.name] = Traces(*(arrays[f"{field.name}.{k}"].numpy().copy() for k in Traces._fields))
-            else:
-                values[field.name] = arrays[field.name].numpy().copy()
-        self.state = FusedState(**values)
-        self.steps, self.returns = state["steps"].numpy().copy(), state["returns"].numpy().copy()
-        self.draws.load_state_dict(state["draws"])
-        self.chunk, self.finished = state["chunk"].numpy().copy(), state["finished"]
+        self._start(setup, self.agent.allocate(NP_DTYPES[cfg.engine.dtype], q0=learner.initial_value,
+                                               psi0=cfg.transfer.ppr.psi if setup.uses_ppr else 1.0))

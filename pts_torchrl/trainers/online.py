@@ -8,6 +8,7 @@ import torch
 from torch import nn
 
 from pts_torchrl.learners.td_lambda import TDLambda
+from pts_torchrl.modules.egreedy import is_greedy
 from pts_torchrl.modules.linear_q import LinearQ
 from pts_torchrl.modules.transition import Transition
 from pts_torchrl.trainers.draws import DrawStream
@@ -89,8 +90,9 @@ class OnlineTrainer(nn.Module):
         next_values = self.q.values(next_features)
         draws = self.draws.next_step()
         next_observation = task.observation(next_state)
-        next_action, next_greedy = self.behaviour.select(self.selection_values(next_features, next_values),
-                                                         next_observation, draws[:, 0])
+        next_action, _ = self.behaviour.select(self.selection_values(next_features, next_values), next_observation,
+                                               draws[:, 0])
+        next_greedy = is_greedy(next_values, next_action)  # Watkins' cut looks at Q, whatever the selection
         total_reward = reward.to(torch.float64)
         if self.shaping is not None:
             transition = Transition(features, action, task.observation(state), next_features, next_action,
