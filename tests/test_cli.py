@@ -1,0 +1,82 @@
+"""The command line: every verb on tiny settings, user errors as one line, kill -9 then resume."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from pts_torchrl.cli import main
+
+TINY = ["--set", "trials=2", "--set", "source.episodes=4", "--set", "transfer.source_episodes=[2, 4]",
+        "--set", "target.episodes=2", "--set", "target.env.max_episode_steps=300", "--quiet"]
+
+
+def test_run_writes_the_results_directory_and_report_rewrites_it(tmp_path, capsys):
+    out = tmp_path / "mc"
+    assert main(["run", "configs/mountain_car.yaml", *TINY, "--out", str(out)]) == 0
+    for name in ("config.yaml", "versions.json", "runs.json", "episodes.csv", "stats.csv", "REPORT.md",
+                 "fig1_mountain_car_source.png", "policies/source-2.pt", "policies/source-4.pt"):
+        assert (out / name).exists(), name
+    assert len(list(out.glob("extra_mountain_car_target_*.png"))) == 2  # 2 and 4 source episodes: no paper figure
+    header = (out / "episodes.csv").read_text().splitlines()[0]
+    assert header == "experiment,phase,source_episodes,method,trial,episode,steps,return"
+    (out / "REPORT.md").unlink()
+    assert main(["report", str(out)]) == 0 and (out / "REPORT.md").exists()
+    assert "report" in capsys.readouterr().out
+
+
+def test_reproduce_names_a_family_and_refuses_to_overwrite_without_force(tmp_path, capsys):
+    out = tmp_path / "cp"
+    args = ["reproduce", "cart-pole", *TINY, "--set", "transfer.source_episodes=[4]", "--out", str(out)]
+    assert main(args) == 0
+    assert main(args) == 2
+    assert "--force" in capsys.readouterr().err
+    assert main([*args, "--force"]) == 0
+
+
+@pytest.mark.parametrize("arguments, message", [
+    (["--set", "learner.alpah=0.1"], "learner"),
+    (["--set", "source.learner.alpah=0.1"], "alpha"),
+    (["--set", "source.learner.epsilon=1.5"], "epsilon"),
+    (["--profile", "huge"], "profile"),
+])
+def test_config_mistakes_are_one_line_errors_with_exit_status_2(tmp_path, capsys, arguments, message):
+    assert main(["run", "configs/mountain_car.yaml", *arguments, "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("pts-torchrl: error:") and "\n" not in err and message in err
+    assert "Traceback" not in err
+
+
+def test_missing_files_and_directories_are_named(tmp_path, capsys):
+    assert main(["run", str(tmp_path / "nope.yaml")]) == 2
+    assert "nope.yaml" in capsys.readouterr().err
+    assert main(["resume", str(tmp_path)]) == 2
+    assert "config.yaml" in capsys.readouterr().err
+    assert main(["report", str(tmp_path)]) == 2
+    assert "episodes.csv" in capsys.readouterr().err
+
+
+def test_kill_9_at_any_moment_then_resume_gives_the_uninterrupted_results(tmp_path):
+    settings = ["--set", "trials=3", "--set", "source.episodes=30", "--set", "transfer.source_episodes=[30]",
+                "--set", "transfer.methods=[pts]", "--set", "target.episodes=25", "--set", "engine.chunk_steps=256",
+                "--quiet"]
+    reference = tmp_path / "reference"
+    assert main(["run", "configs/mountain_car.yaml", *settings, "--out", str(reference)]) == 0
+    interrupted = tmp_path / "interrupted"
+    command = [sys.executable, "-m", "pts_torchrl", "run", "configs/mountain_car.yaml", *settings,
+               "--set", "checkpoint_every_s=0.05", "--out", str(interrupted)]
+    process = subprocess.Popen(command, cwd=Path(__file__).resolve().parent.parent, env={**os.environ,
+                               "OMP_NUM_THREADS": "1"})
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not list((interrupted / "checkpoint").glob("target-*.pt")):
+        time.sleep(0.02)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    assert not (interrupted / "episodes.csv").exists(), "the run finished before it could be killed"
+    assert main(["resume", str(interrupted), "--quiet"]) == 0
+    assert (interrupted / "episodes.csv").read_text() == (reference / "episodes.csv").read_text()
