@@ -1,0 +1,307 @@
+"""Throughput of the production engine per paper experiment, a peer measured beside it, and the paper's wall time.
+
+Cases (each in its own process, so ``peak_rss_mb`` is the case's own peak; all from ``configs/``, paper
+profile, ``trials=B``, the config's engine ``fused``):
+
+- ``mc2d-qlambda`` (B = 1, 100, 1000): the Mountain Car source phase, MC2D Watkins Q(lambda),
+  14 tilings of 10x10.
+- ``mc3d-sarsa-pts-ppr`` (B = 100): the Mountain Car target with method ``pts+ppr``: MC3D
+  SARSA(lambda) with dynamic PTS and PPR, 14 tilings of 10^4. The source table ``[B, 3, 1694]`` is
+  *learned*: the config's MC2D source run for 25 episodes (the paper's shorter transfer point), run
+  untimed in the same process first.
+- ``heavy-cartpole-qlambda-pts`` (B = 100): the Cart Pole target with method ``pts``: Heavy Cart
+  Pole Q(lambda) with dynamic PTS, 32 tilings of 10^4; source learned the same way (25 Cart Pole
+  episodes with the static angle shaping).
+- ``mario-qlambda-pts`` (B = 100): the Mario target with method ``pts`` and a random source table
+  ``[B, 12, 7072]`` (uniform in [0, 1)) on the Mario fused kernel, when ``configs/mario.yaml`` can
+  be run; otherwise a skip note.
+- ``mushroomrl-mc2d`` (one agent): MushroomRL's ``TrueOnlineSARSALambda`` with its ``Tiles``
+  features (14 tilings of 10x10 over gymnasium's observation box, uniform offsets), epsilon 0.1,
+  alpha 0.1/14, lambda 0.95, gamma 1, horizon 5000, on gymnasium ``MountainCar-v0`` (unwrapped, so
+  the horizon is the only cap), stepped by MushroomRL's ``Core.learn(n_steps_per_fit=1)``. Needs the
+  ``bench`` extra (``pip install -e '.[bench]'``); without it the case prints a skip note.
+
+A number is the median of ``--repeats`` timed spans of the run's ``advance`` (``Core.learn`` for
+MushroomRL) after a warm-up span; ``agent_steps_per_cpu_s`` divides by the process's CPU time (all threads)
+instead, steadier on a shared machine. Then an estimate of ``pts-torchrl reproduce all --profile paper``:
+every run of each family's plan (``pts_torchrl.trainers.experiment.plan_runs``) times ``trials``
+times its episodes times the run's mean episode length (``MEAN_EPISODE_STEPS``), divided by the measured
+rate of the case that runs that kind of run (see ``RATE_OF``), and issue 6's targets, met or not.
+Rows carry ``path``: ``fused``, ``torch`` or ``mushroom-rl``. ``--quick`` runs tiny spans at
+B = 2 in this one process (peak RSS then accumulates): the smoke test's setting.
+
+    python benchmarks/throughput.py               # a table and the estimate
+    python benchmarks/throughput.py --json        # one JSON object per line (the estimate last)
+    python benchmarks/throughput.py --cases mc2d-qlambda mushroomrl-mc2d --seconds 5
+    python benchmarks/throughput.py --rows rows.jsonl   # the estimate again from saved --json rows
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+
+import torch
+
+from pts_torchrl.trainers.runs import TorchRun
+
+from _common import CONFIGS, build_run, config, learned_source, machine, measure, peak_rss_mb, run_cases
+
+CASES: dict[str, tuple[int, ...]] = {
+    "mc2d-qlambda": (1, 100, 1000),
+    "mc3d-sarsa-pts-ppr": (100,),
+    "heavy-cartpole-qlambda-pts": (100,),
+    "mario-qlambda-pts": (100,),
+    "mushroomrl-mc2d": (1,),
+}
+SOURCE_EPISODES = 25
+"""Source episodes learned before the timed transfer runs (the paper's first transfer point)."""
+
+# Mean agent-steps per episode of each run of the paper plan (``RunSpec.name``), measured once with the
+# fused engine: `pts-torchrl run configs/<family>.yaml --profile paper --set trials=5` (Mario: trials=2),
+# the mean of the run's `steps` over its trials and episodes (docs/benchmarks.md, "Paper wall-time
+# estimate"). Mean episode lengths depend on the learning, not on B, so a few trials stand for 100.
+MEAN_EPISODE_STEPS: dict[str, dict[str, float]] = {
+    "mountain_car": {"source-25": 700.5, "source-100": 331.3,
+                     "target-25-base": 864.0, "target-25-ppr": 978.7, "target-25-pts": 686.6,
+                     "target-25-pts+ppr": 788.1, "target-100-base": 900.4, "target-100-ppr": 795.2,
+                     "target-100-pts": 683.7, "target-100-pts+ppr": 629.7},
+    "cart_pole": {"source-25": 80.7, "source-100": 144.8,
+                  "target-25-base": 409.8, "target-25-ppr": 27.2, "target-25-pts": 229.1,
+                  "target-25-pts+ppr": 194.1, "target-100-base": 457.6, "target-100-ppr": 31.8,
+                  "target-100-pts": 308.9, "target-100-pts+ppr": 414.9},
+    "mario": {"source-10": 3000.0, "source-100": 1669.8,
+              "target-10-base": 2230.3, "target-10-ppr": 1736.5, "target-10-pts": 1674.4,
+              "target-10-pts+ppr": 1847.0, "target-100-base": 2204.4, "target-100-ppr": 996.9,
+              "target-100-pts": 1370.4, "target-100-pts+ppr": 957.2},
+}
+RATE_OF: dict[tuple[str, str], str] = {
+    ("mountain_car", "source"): "mc2d-qlambda",
+    ("mountain_car", "target"): "mc3d-sarsa-pts-ppr",
+    ("cart_pole", "source"): "heavy-cartpole-qlambda-pts",
+    ("cart_pole", "target"): "heavy-cartpole-qlambda-pts",
+    ("mario", "source"): "mario-qlambda-pts",
+    ("mario", "target"): "mario-qlambda-pts",
+}
+"""Which measured case (at B = 100) stands for a family's phase. Target runs of every method take the
+rate of the costliest method measured (PTS and PPR add work to base); the Cart Pole source
+(Q(lambda) + static angle shaping, no source table) takes the Heavy Cart Pole PTS rate, an upper bound."""
+MARIO_ACTIONS = 12
+GB3_MB = 3 * 1024  # peak_rss_mb is in MiB (ru_maxrss / 1024)
+FAMILIES = {"mountain_car": "mountain_car.yaml", "cart_pole": "cart_pole.yaml", "mario": "mario.yaml"}
+
+
+def _skip(case: str, batch: int, why: str) -> dict:
+    return {"case": case, "batch": batch, "path": None, "agent_steps_per_s": None, "peak_rss_mb": None,
+            "agent_steps_per_cpu_s": None, "skipped": why}
+
+
+def build(case: str, batch: int):
+    """The timed run of ``case`` (learned source tables are trained here, untimed)."""
+    if case == "mc2d-qlambda":
+        return build_run(config("mountain_car.yaml", "fused", batch), "source")
+    if case == "mc3d-sarsa-pts-ppr":
+        cfg = config("mountain_car.yaml", "fused", batch)
+        return build_run(cfg, "target", "pts+ppr", learned_source(cfg, SOURCE_EPISODES))
+    if case == "heavy-cartpole-qlambda-pts":
+        cfg = config("cart_pole.yaml", "fused", batch)
+        return build_run(cfg, "target", "pts", learned_source(cfg, SOURCE_EPISODES))
+    cfg = config("mario.yaml", "fused", batch)
+    source = torch.rand((batch, MARIO_ACTIONS, cfg.source.features.n_states), dtype=torch.float64,
+                        generator=torch.Generator().manual_seed(0))
+    try:
+        return build_run(cfg, "target", "pts", source)
+    except Exception as error:  # Mario not wired (yet): any failure to build is a skip note, never an error
+        raise RuntimeError(f"{type(error).__name__}: {error}") from error
+
+
+def mushroom_rate(seconds: float, repeats: int, warmup: float) -> tuple[list[float], list[float]]:
+    """Agent-steps/s of MushroomRL's tile-coded TrueOnlineSARSALambda on gymnasium MountainCar-v0."""
+    import gymnasium
+    from mushroom_rl.algorithms.value import TrueOnlineSARSALambda
+    from mushroom_rl.core import Core, Environment, MDPInfo
+    from mushroom_rl.features import Features
+    from mushroom_rl.features.tiles import Tiles
+    from mushroom_rl.policy import EpsGreedy
+    from mushroom_rl.utils.parameters import Parameter
+    from mushroom_rl.utils.spaces import Box, Discrete
+
+    class GymnasiumMountainCar(Environment):
+        """gymnasium's MountainCar-v0 physics behind MushroomRL's Environment API (MushroomRL 1.10 wraps gym)."""
+
+        def __init__(self, horizon: int) -> None:
+            self.env = gymnasium.make("MountainCar-v0").unwrapped
+            box = self.env.observation_space
+            super().__init__(MDPInfo(Box(box.low, box.high), Discrete(3), 1.0, horizon))
+            self.env.reset(seed=0)
+
+        def reset(self, state=None):
+            return self.env.reset()[0]
+
+        def step(self, action):
+            obs, reward, terminated, _, info = self.env.step(int(action[0]))
+            return obs, reward, terminated, info
+
+    mdp = GymnasiumMountainCar(5000)
+    space = mdp.info.observation_space
+    features = Features(tilings=Tiles.generate(14, [10, 10], space.low, space.high, uniform=True))
+    agent = TrueOnlineSARSALambda(mdp.info, EpsGreedy(epsilon=Parameter(0.1)), learning_rate=Parameter(0.1 / 14),
+                                  lambda_coeff=0.95, features=features,
+                                  approximator_params=dict(input_shape=(features.size,), output_shape=(3,), n_actions=3))
+    core = Core(agent, mdp)
+    start = time.perf_counter()
+    core.learn(n_steps=500, n_steps_per_fit=1, quiet=True)
+    steps = max(100, int(500 / (time.perf_counter() - start) * warmup))
+    core.learn(n_steps=steps, n_steps_per_fit=1, quiet=True)
+    rates, cpu_rates = [], []
+    for _ in range(repeats):
+        steps = max(100, int(rates[-1] * seconds) if rates else steps)
+        start, cpu = time.perf_counter(), time.process_time()
+        core.learn(n_steps=steps, n_steps_per_fit=1, quiet=True)
+        rates.append(steps / (time.perf_counter() - start))
+        cpu_rates.append(steps / max(time.process_time() - cpu, 1e-9))
+    return rates, cpu_rates
+
+
+def run_one(case: str, batch: int, seconds: float, repeats: int, warmup: float) -> dict:
+    if case == "mushroomrl-mc2d":
+        try:
+            import mushroom_rl  # noqa: F401
+        except Exception as error:  # not installed, or fails to import against this torch/numpy
+            return _skip(case, batch, f"mushroom-rl unavailable ({type(error).__name__}: {error}); "
+                                      "pip install -e '.[bench]'")
+        (rates, cpu_rates), path = mushroom_rate(seconds, repeats, warmup), "mushroom-rl"
+    else:
+        try:
+            run = build(case, batch)
+        except RuntimeError as error:
+            if case != "mario-qlambda-pts":
+                raise
+            return _skip(case, batch, f"configs/mario.yaml cannot run yet ({error})")
+        (rates, cpu_rates), path = measure(run, seconds, repeats, warmup), "torch" if isinstance(run, TorchRun) else "fused"
+    return {"case": case, "batch": batch, "path": path, "agent_steps_per_s": round(statistics.median(rates)),
+            "peak_rss_mb": peak_rss_mb(), "agent_steps_per_cpu_s": round(statistics.median(cpu_rates))}
+
+
+def expected_agent_steps(family: str, cfg) -> dict[str, float]:
+    """Agent-steps of every run of a family's paper plan, summed per phase (``KeyError`` for a run with no mean)."""
+    from pts_torchrl.trainers.experiment import plan_runs
+
+    total = {"source": 0.0, "target": 0.0}
+    for spec in plan_runs(cfg):
+        mean = MEAN_EPISODE_STEPS.get(family, {}).get(spec.name)
+        if mean is None:
+            raise KeyError(f"no mean episode length for {family} {spec.name}")
+        total[spec.phase] += cfg.trials * spec.episodes * mean
+    return total
+
+
+def paper_estimate(rows: list[dict]) -> dict:
+    """Wall time of ``pts-torchrl reproduce all --profile paper`` at the measured B = 100 rates."""
+    from pts_torchrl.config import load_config
+
+    rates = {}
+    for r in sorted(rows, key=lambda r: abs(r["batch"] - 100), reverse=True):  # B = 100 wins where measured
+        if r["agent_steps_per_s"]:
+            rates[r["case"]] = r["agent_steps_per_s"]
+    families, seconds, missing = {}, 0.0, []
+    for family, name in FAMILIES.items():
+        cfg = load_config(CONFIGS / name, "paper")
+        try:
+            expected = expected_agent_steps(family, cfg)
+        except KeyError as error:
+            missing.append(f"{family} ({error.args[0]})")
+            continue
+        for phase, steps in expected.items():
+            case = RATE_OF[(family, phase)]
+            if case not in rates:
+                missing.append(f"{family} {phase} (no {case} rate)")
+                continue
+            families[f"{family}/{phase}"] = {"agent_steps": steps, "rate": rates[case], "minutes": round(steps / rates[case] / 60, 2)}
+            seconds += steps / rates[case]
+    return {"estimate": "reproduce all --profile paper", "minutes": round(seconds / 60, 1), "parts": families,
+            "not_included": missing}
+
+
+def targets(rows: list[dict], est: dict) -> dict[str, bool | None]:
+    """Issue 6's targets: met (True), missed (False) or not measured (None)."""
+    by = {(r["case"], r["batch"]): r for r in rows if r["agent_steps_per_s"]}
+    mc2d, peer = by.get(("mc2d-qlambda", 100)), by.get(("mushroomrl-mc2d", 1))
+    out = {"mc2d-qlambda B=100 >= 1,000,000/s": mc2d["agent_steps_per_s"] >= 1e6 if mc2d else None,
+           "mc2d-qlambda B=100 >= 200x mushroomrl-mc2d":
+               mc2d["agent_steps_per_s"] >= 200 * peer["agent_steps_per_s"] if mc2d and peer else None}
+    for case in ("mc3d-sarsa-pts-ppr", "heavy-cartpole-qlambda-pts"):
+        row = by.get((case, 100))
+        out[f"{case} B=100 >= 400,000/s"] = row["agent_steps_per_s"] >= 4e5 if row else None
+        out[f"{case} B=100 peak RSS < 3 GB"] = row["peak_rss_mb"] < GB3_MB if row else None
+    out["paper estimate < 60 min"] = est["minutes"] < 60 if not est["not_included"] else None
+    return out
+
+
+def show(row: dict, as_json: bool) -> None:
+    if as_json:
+        print(json.dumps(row), flush=True)
+    elif "skipped" in row:
+        print(f"{row['case']:<27} B={row['batch']:<5d} skipped: {row['skipped']}", flush=True)
+    else:
+        print(f"{row['case']:<27} B={row['batch']:<5d} {row['path']:<11} {row['agent_steps_per_s']:>12,d} agent-steps/s"
+              f" ({row['agent_steps_per_cpu_s']:>10,d} per CPU-s)  peak RSS {row['peak_rss_mb']:>7,.0f} MB", flush=True)
+
+
+def show_estimate(est: dict, as_json: bool) -> None:
+    if as_json:
+        print(json.dumps(est), flush=True)
+        return
+    print(f"\n`pts-torchrl reproduce all --profile paper`, estimated: {est['minutes']:,.1f} min")
+    for part, p in est["parts"].items():
+        print(f"  {part:<22} {p['agent_steps']:>14,.0f} agent-steps at {p['rate']:>10,d}/s = {p['minutes']:7.1f} min")
+    for part in est["not_included"]:
+        print(f"  not included: {part}")
+    print("targets (issue 6):")
+    for name, met in est["targets"].items():
+        print(f"  {name:<48} {'met' if met else 'not measured' if met is None else 'MISSED'}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cases", nargs="+", choices=list(CASES), default=list(CASES))
+    parser.add_argument("--seconds", type=float, default=3.0, help="wall time of one timed span")
+    parser.add_argument("--repeats", type=int, default=3, help="timed spans; the median is reported")
+    parser.add_argument("--warmup", type=float, default=1.0, help="untimed span first (numba loads its cache)")
+    parser.add_argument("--quick", action="store_true", help="tiny spans at B=2, in this process")
+    parser.add_argument("--json", action="store_true", help="one JSON object per line")
+    parser.add_argument("--rows", help="no measuring: the estimate and targets from the rows of an earlier --json run")
+    parser.add_argument("--one", nargs=2, metavar=("CASE", "B"), help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    timing = (args.seconds, args.repeats, args.warmup)
+    if args.one:
+        show(run_one(args.one[0], int(args.one[1]), *timing), args.json)
+        return
+    if not args.json:
+        print("machine:", machine())
+    rows = []
+    if args.rows:
+        with open(args.rows) as f:
+            rows = [row for row in map(json.loads, f) if "case" in row]
+        args.cases = []
+    for case in args.cases:
+        for batch in CASES[case]:
+            if args.quick:
+                batch = 1 if case == "mushroomrl-mc2d" else 2
+                found = [run_one(case, batch, 0.05, 1, 0.05)]
+            else:
+                common = ["--seconds", str(args.seconds), "--repeats", str(args.repeats), "--warmup", str(args.warmup)]
+                found = run_cases(__file__, [[case, str(batch), *common]])
+            for row in found:
+                show(row, args.json)
+            rows.extend(found)
+            if args.quick:
+                break
+    est = paper_estimate(rows)
+    est["targets"] = targets(rows, est)
+    show_estimate(est, args.json)
+
+
+if __name__ == "__main__":
+    main()

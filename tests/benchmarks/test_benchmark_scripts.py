@@ -1,0 +1,39 @@
+"""Smoke tests of benchmarks/learners.py and benchmarks/throughput.py at their smallest setting (--quick)."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
+
+
+def run_json(script: str) -> list[dict]:
+    out = subprocess.run([sys.executable, str(BENCHMARKS / script), "--quick", "--json"], check=True, text=True,
+                         stdout=subprocess.PIPE, timeout=120).stdout
+    return [json.loads(line) for line in out.splitlines()]
+
+
+def test_learners_script_measures_both_paths():
+    rows = run_json("learners.py")
+    assert {(row["case"], row["path"]) for row in rows} == {(c, p) for c in ("mc2d-qlambda", "mc3d-sarsa")
+                                                            for p in ("fused", "torch")}
+    for row in rows:
+        assert set(row) == {"case", "path", "batch", "agent_steps_per_s", "peak_rss_mb", "agent_steps_per_cpu_s"}
+        assert row["agent_steps_per_s"] > 0 and row["peak_rss_mb"] > 0
+
+
+def test_throughput_script_measures_every_case_or_notes_a_skip_and_estimates_the_paper():
+    rows = run_json("throughput.py")
+    *cases, estimate = rows
+    assert [row["case"] for row in cases] == ["mc2d-qlambda", "mc3d-sarsa-pts-ppr", "heavy-cartpole-qlambda-pts",
+                                             "mario-qlambda-pts", "mushroomrl-mc2d"]
+    for row in cases:
+        assert {"case", "batch", "agent_steps_per_s", "peak_rss_mb"} <= set(row)
+        if "skipped" in row:
+            assert row["case"] in ("mario-qlambda-pts", "mushroomrl-mc2d") and row["skipped"]
+        else:
+            assert row["agent_steps_per_s"] > 0 and row["peak_rss_mb"] > 0
+    assert estimate["estimate"] == "reproduce all --profile paper" and estimate["minutes"] > 0
+    assert {"mountain_car/source", "mountain_car/target", "cart_pole/source", "cart_pole/target"} <= set(estimate["parts"])
