@@ -78,7 +78,7 @@ class MarioLevelConfig:
 
     seed: int = _field(lo=0)
     difficulty: int = _field(lo=0)
-    length: int = _field(lo=16)
+    length: int = _field(lo=40)
     enemies: bool
     gaps: bool = False
 
