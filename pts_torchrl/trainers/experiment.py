@@ -111,18 +111,20 @@ class Experiment:
         """Run every unfinished run, then write ``episodes.csv``; returns its path."""
         for spec in self.plan:
             if not self.result_path(spec).exists():
-                self._run_one(spec)
+                self.run_one(spec)
         return self.write_episodes()
 
-    def _setup(self, spec: RunSpec) -> RunSetup:
+    def setup(self, spec: RunSpec) -> RunSetup:
+        """What a run needs; a target run loads its source policy artifact (the source run must be done)."""
         cfg = self.cfg
         if spec.phase == "source":
             return RunSetup(cfg.source, cfg.source.learner, spec, cfg, None)
         policy, _ = load_source_policy(self.policy_path(spec.source_episodes), expected_env=cfg.source.env.name)
         return RunSetup(cfg.target, cfg.target_learner(spec.method), spec, cfg, policy.q.weight)
 
-    def _run_one(self, spec: RunSpec) -> None:
-        setup = self._setup(spec)
+    def run_one(self, spec: RunSpec) -> None:
+        """Run (or resume from its checkpoint) one run of the plan and write its results."""
+        setup = self.setup(spec)
         run = make_run(setup)
         checkpoint = self.out_dir / "checkpoint" / f"{spec.name}.pt"
         if checkpoint.exists():
