@@ -17,6 +17,7 @@ from __future__ import annotations
 import csv
 import itertools
 import math
+import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import astuple, dataclass, fields
 from pathlib import Path
@@ -79,7 +80,9 @@ def student_t(a: np.ndarray, b: np.ndarray) -> TTest:
         if mean_a == mean_b:
             return TTest(mean_a, mean_b, 0.0, 1.0, df)
         return TTest(mean_a, mean_b, math.copysign(math.inf, mean_a - mean_b), 0.0, df)
-    result = scipy.stats.ttest_ind(a, b, equal_var=True)
+    with warnings.catch_warnings():  # scipy warns of "precision loss" when one sample is constant
+        warnings.simplefilter("ignore", RuntimeWarning)
+        result = scipy.stats.ttest_ind(a, b, equal_var=True)
     return TTest(mean_a, mean_b, float(result.statistic), float(result.pvalue), df)
 
 
@@ -96,7 +99,9 @@ def one_sample_t(a: np.ndarray, popmean: float) -> TTest:
         if mean_a == popmean:
             return TTest(mean_a, popmean, 0.0, 1.0, df)
         return TTest(mean_a, popmean, math.copysign(math.inf, mean_a - popmean), 0.0, df)
-    result = scipy.stats.ttest_1samp(a, popmean)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        result = scipy.stats.ttest_1samp(a, popmean)
     return TTest(mean_a, popmean, float(result.statistic), float(result.pvalue), df)
 
 
