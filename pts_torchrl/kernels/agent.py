@@ -109,6 +109,30 @@ def _state_potential(shaping, s):
 
 
 @nb.njit(cache=True)
+def q_update(w, pw, feat, act, val, pos, count, x, a, reward, discount, q_next, a_next, greedy, done, shared,
+             step_phi, gl, lp):
+    """Step 5 of the agent-step contract; returns the new trace count.
+
+    Replace the traces of ``(x, a)`` (unless ``shared``: SARSA + dynamic PTS, whose Phi update already
+    did), ``delta = reward + discount target - Q(x, a)`` with ``target = Q(x', a')`` (SARSA) or
+    ``max Q(x', .)`` (Watkins), ``w += alpha delta e`` (and ``pw += step_phi e`` when shared), then cut
+    the traces at an episode end or after a non-greedy ``a'`` (Watkins), else decay them by ``gl``.
+    """
+    q_sa = linear_value(w, x, a)
+    if not shared:
+        count = trace_replace(feat, act, val, pos, count, x, a)
+    target = q_next[a_next] if lp.sarsa else max_value(q_next)
+    step = lp.alpha * (reward + discount * target - q_sa)
+    if shared and done:
+        return trace_update_cut2(w, pw, feat, act, val, pos, count, step, step_phi)
+    if shared:
+        return trace_update_decay2(w, pw, feat, act, val, pos, count, step, step_phi, gl, lp.threshold)
+    if done or not (lp.sarsa or greedy):
+        return trace_update_cut(w, feat, act, val, pos, count, step)
+    return trace_update_decay(w, feat, act, val, pos, count, step, gl, lp.threshold)
+
+
+@nb.njit(cache=True)
 def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, action, t, ret, episodes,
                theta, tr, phi, ptr, psi, draws, cursor, max_episodes, steps_out, returns_out):
     n_rows = draws.shape[0]
@@ -180,20 +204,8 @@ def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, acti
             f_shape = gamma * cont * r_n[a_next] - r_s[a]
         elif shaping.mode == SHAPING_STATE:
             f_shape = gamma * cont * _state_potential(shaping, s_next) - _state_potential(shaping, s)
-        q_sa = linear_value(w, x, a)
-        if not shared:
-            count = trace_replace(feat, act, val, pos, count, x, a)
-        target = q_next[a_next] if lp.sarsa else max_value(q_next)
-        delta = r + f_shape + gamma * cont * target - q_sa
-        if shared and done:
-            count = trace_update_cut2(w, pw, feat, act, val, pos, count, lp.alpha * delta, step_phi)
-        elif shared:
-            count = trace_update_decay2(w, pw, feat, act, val, pos, count, lp.alpha * delta, step_phi, gl,
-                                        lp.threshold)
-        elif done or not (lp.sarsa or greedy):
-            count = trace_update_cut(w, feat, act, val, pos, count, lp.alpha * delta)
-        else:
-            count = trace_update_decay(w, feat, act, val, pos, count, lp.alpha * delta, gl, lp.threshold)
+        count = q_update(w, pw, feat, act, val, pos, count, x, a, r + f_shape, gamma * cont, q_next, a_next, greedy,
+                         done, shared, step_phi, gl, lp)
         rb += r
         if done:
             steps_out[b, ep] = tb

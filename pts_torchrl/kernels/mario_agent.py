@@ -30,14 +30,11 @@ from pts_torchrl.envs.mario.params import MarioParams
 from pts_torchrl.envs.mario.physics import ACTION_KEYS, FIRE, N_ACTIONS, MarioState
 from pts_torchrl.envs.mario.physics_numba import _constants, _kernel
 from pts_torchrl.kernels._jit import leaf
-from pts_torchrl.kernels.agent import SHAPING_DYNAMIC, SHAPING_NONE, SHAPING_STATIC, Traces
+from pts_torchrl.kernels.agent import SHAPING_DYNAMIC, SHAPING_NONE, SHAPING_STATIC, Traces, q_update
 from pts_torchrl.kernels.behaviour import (
     N_DRAWS, U_REUSE, U_RHO, U_TIE, epsilon_greedy, greedy_tie, linear_value, linear_values, max_value, pick_in_row,
 )
-from pts_torchrl.kernels.traces import (
-    trace_capacity, trace_clear, trace_replace, trace_update_cut, trace_update_cut2, trace_update_decay,
-    trace_update_decay2, value_after_update,
-)
+from pts_torchrl.kernels.traces import trace_capacity, trace_clear, trace_replace, trace_update_decay, value_after_update
 
 _SHAPING_IDS = {"none": SHAPING_NONE, "dynamic": SHAPING_DYNAMIC, "static": SHAPING_STATIC}
 NO_CAP = np.iinfo(np.int64).max
@@ -320,20 +317,8 @@ def _run_trial(b, lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, epis
             r_pi_all(src, w_src, x[0], q_src, r_s)
             r_pi_all(src, w_src, x_next[0], q_src, r_n)
             f_shape = gamma * cont * r_n[a_next] - r_s[a]
-        q_sa = linear_value(w, x, a)
-        if not shared:
-            count = trace_replace(feat, act, val, pos, count, x, a)
-        target = q_next[a_next] if lp.sarsa else max_value(q_next)
-        delta = r + f_shape + gamma * cont * target - q_sa
-        if shared and done:
-            count = trace_update_cut2(w, pw, feat, act, val, pos, count, lp.alpha * delta, step_phi)
-        elif shared:
-            count = trace_update_decay2(w, pw, feat, act, val, pos, count, lp.alpha * delta, step_phi, gl,
-                                        lp.threshold)
-        elif done or not (lp.sarsa or greedy):
-            count = trace_update_cut(w, feat, act, val, pos, count, lp.alpha * delta)
-        else:
-            count = trace_update_decay(w, feat, act, val, pos, count, lp.alpha * delta, gl, lp.threshold)
+        count = q_update(w, pw, feat, act, val, pos, count, x, a, r + f_shape, gamma * cont, q_next, a_next, greedy,
+                         done, shared, step_phi, gl, lp)
         rb += r
         if done:
             steps_out[b, ep] = tb
