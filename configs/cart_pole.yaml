@@ -8,7 +8,7 @@ checkpoint_every_s: 600
 engine:
   backend: fused
   chunk_steps: 1024
-  dtype: float64
+  dtype: float32               # float32 | float64; float32 keeps Heavy CP at B = 100 under 3 GB (32 x 11^4 features: Q, Phi and the source table are 375 MB each)
   device: cpu
 
 source:                        # standard Cart Pole, Q(lambda) + static shaping

@@ -30,8 +30,9 @@ def run_experiment(cfg, out):
 ])
 def test_fused_and_torch_paths_write_identical_results(tmp_path, config, overrides):
     torch.set_num_threads(1)
-    fused = run_experiment(tiny(config, *overrides, "engine.backend=fused"), tmp_path / "fused")
-    plain = run_experiment(tiny(config, *overrides, "engine.backend=torch"), tmp_path / "torch")
+    # bit-identical in float64; in float32 the fused path sums and updates in float64 and rounds once
+    fused = run_experiment(tiny(config, *overrides, "engine.backend=fused", "engine.dtype=float64"), tmp_path / "fused")
+    plain = run_experiment(tiny(config, *overrides, "engine.backend=torch", "engine.dtype=float64"), tmp_path / "torch")
     assert fused == plain
     assert fused.count("\n") > 3 * 12
 
