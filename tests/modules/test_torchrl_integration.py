@@ -22,7 +22,7 @@ def test_a_tile_coded_epsilon_greedy_policy_drives_rollout_and_collector():
     assert rollout["features"].shape == (4, 30, 14)
     assert bool((rollout["action"] == 2).all()) and bool(rollout["greedy"].all())
     assert torch.allclose(rollout["action_value"][..., 2], torch.tensor(-250.0 + 14.0), atol=1e-3)
-    collector = Collector(env, policy, frames_per_batch=4 * 10, total_frames=4 * 20)
+    collector = Collector(env, policy, frames_per_batch=4 * 10, total_frames=4 * 20, auto_register_policy_transforms=False)
     batches = [batch for batch in collector]
     collector.shutdown()
     assert len(batches) == 2 and all(bool((b["action"] == 2).all()) for b in batches)
