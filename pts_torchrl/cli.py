@@ -79,7 +79,6 @@ def _execute(cfg, out: Path, quiet: bool, fresh: bool) -> Path:
     from pts_torchrl.analysis.report import write_report
     from pts_torchrl.trainers.experiment import Experiment
 
-    progress = _Progress(0, 0, True, "")
     experiment = Experiment(cfg, out)
     if fresh:
         experiment.write_header()
