@@ -36,9 +36,7 @@ def learned_target_q(source_episodes: int, target_episodes: int, seed: int) -> L
         run.advance(10.0)
     steps, returns, weights = run.results()
     print(f"target points, first 10 episodes {returns[0, :10].mean():.0f}, last 10 {returns[0, -10:].mean():.0f}")
-    q = LinearQ(1, 12, 7072, 1, dtype=weights.dtype)
-    q.weight.copy_(weights)
-    return q
+    return LinearQ.from_weight(weights, n_active=1)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -217,9 +217,7 @@ def load_source_policy(path: PathLike, *, expected_env: str | None = None) -> tu
     except (KeyError, TypeError, ValueError) as error:
         raise ArtifactError(path, f"malformed encoder configuration {payload['encoder']!r}: {error}") from error
     weight = payload["weight"]
-    trials, n_actions, n_features = weight.shape
+    _, _, n_features = weight.shape
     if n_features != encoder.n_features:
         raise ArtifactError(path, f"the weight has {n_features} features, the encoder {encoder.n_features}")
-    q = LinearQ(trials, n_actions, n_features, encoder.n_tilings, dtype=weight.dtype)
-    q.weight.copy_(weight)
-    return GreedySourcePolicy(encoder, q), metadata
+    return GreedySourcePolicy(encoder, LinearQ.from_weight(weight.contiguous(), encoder.n_tilings)), metadata

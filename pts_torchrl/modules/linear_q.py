@@ -55,6 +55,16 @@ class LinearQ(TensorDictModuleBase):
         weight = torch.full((batch_size, n_actions, n_features), initial_value / n_active, dtype=dtype, device=device)
         self.register_buffer("weight", weight)
 
+    @classmethod
+    def from_weight(cls, weight: torch.Tensor, n_active: int, **keys: NestedKey) -> "LinearQ":
+        """A head that adopts ``weight`` ``[B, n_actions, n_features]`` (no copy, no second table)."""
+        if weight.ndim != 3:
+            raise ValueError(f"weight must be [B, n_actions, n_features], got {list(weight.shape)}")
+        q = cls(weight.shape[0], weight.shape[1], 1, n_active, dtype=weight.dtype, device=weight.device, **keys)
+        q.n_features = weight.shape[2]
+        q.weight = weight
+        return q
+
     def _check(self, features: torch.Tensor) -> None:
         if features.ndim != 2 or features.shape[0] != self.weight.shape[0]:
             raise ValueError(

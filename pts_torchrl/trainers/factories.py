@@ -70,6 +70,4 @@ def make_mapping(name: str, n_target_actions: int) -> InterTaskMapping:
 def make_source_policy(features: FeaturesConfig, weights: torch.Tensor) -> GreedySourcePolicy:
     """The greedy policy of learned source weights ``[B, A, F]`` over the source features."""
     encoder = make_encoder(features)
-    q = LinearQ(weights.shape[0], weights.shape[1], weights.shape[2], features.n_active, dtype=weights.dtype)
-    q.weight.copy_(weights)
-    return GreedySourcePolicy(encoder, q)
+    return GreedySourcePolicy(encoder, LinearQ.from_weight(weights, features.n_active))

@@ -66,3 +66,12 @@ def test_tabular_encoder_checks_the_state_range():
     assert encoder.indices(torch.tensor([0, 9])).tolist() == [[0], [9]]
     with pytest.raises(ValueError, match="out of range"):
         encoder.indices(torch.tensor([10]))
+
+
+def test_from_weight_adopts_the_table_without_copying_it():
+    weight = torch.arange(24, dtype=torch.float64).view(2, 3, 4)
+    q = LinearQ.from_weight(weight, n_active=1)
+    assert q.weight.data_ptr() == weight.data_ptr() and q.n_features == 4
+    assert torch.equal(q.values(torch.tensor([[1], [3]])), torch.tensor([[1.0, 5, 9], [15, 19, 23]], dtype=torch.float64))
+    with pytest.raises(ValueError, match="n_features"):
+        LinearQ.from_weight(torch.zeros(2, 3), n_active=1)
