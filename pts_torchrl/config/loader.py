@@ -341,6 +341,9 @@ def _validate_task(ctx: _Context, task: TaskConfig, key: str) -> None:
 def _validate(ctx: _Context, cfg: ExperimentConfig) -> None:
     if not _DEVICE_RE.match(cfg.engine.device):
         raise ctx.error("engine.device", f"must be 'cpu', 'cuda' or 'cuda:N', got {cfg.engine.device!r}")
+    if cfg.engine.device != "cpu" and cfg.engine.backend == "fused":
+        raise ctx.error("engine.device", f"{cfg.engine.device!r} needs engine.backend: torch (the fused numba "
+                                         "backend runs on the CPU)")
     if not cfg.experiment:
         raise ctx.error("experiment", "must be a non-empty name")
     _validate_task(ctx, cfg.source, "source")

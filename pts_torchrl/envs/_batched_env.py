@@ -84,8 +84,8 @@ class BatchedClassicControlEnv(EnvBase):
         kw = {"device": self.device}
         self.observation_spec = Composite(
             observation=Bounded(
-                low=torch.tensor(obs_low, dtype=self.dtype).expand(*shape, dim),
-                high=torch.tensor(obs_high, dtype=self.dtype).expand(*shape, dim),
+                low=torch.tensor(obs_low, dtype=self.dtype, device=self.device).expand(*shape, dim),
+                high=torch.tensor(obs_high, dtype=self.dtype, device=self.device).expand(*shape, dim),
                 shape=(*shape, dim),
                 dtype=self.dtype,
                 **kw,

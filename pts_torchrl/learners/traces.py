@@ -53,16 +53,15 @@ class ReplacingTraces(nn.Module):
         super().__init__()
         self.length = trace_length(gamma_lambda, threshold)
         shape = (batch_size, self.length, n_active)
-        coefficient = torch.empty(self.length, dtype=torch.float64)
-        coefficient[0] = 1.0
-        for age in range(1, self.length):
-            coefficient[age] = coefficient[age - 1] * gamma_lambda
-        self.register_buffer("coefficient", coefficient.to(device))
+        coefficient = [1.0]
+        for _ in range(1, self.length):
+            coefficient.append(coefficient[-1] * gamma_lambda)
+        self.register_buffer("coefficient", torch.tensor(coefficient, dtype=torch.float64, device=device))
         self.register_buffer("features", torch.full(shape, -1, dtype=torch.int64, device=device))
         self.register_buffer("flat", torch.zeros(shape, dtype=torch.int64, device=device))
         self.register_buffer("valid", torch.zeros(shape, dtype=torch.bool, device=device))
-        self.register_buffer("head", torch.zeros((), dtype=torch.int64))
-        self._age_of_slot = torch.arange(self.length, device=device)
+        self.head = 0  # the ring buffer's newest slot; a Python int, so a step never waits on the device
+        self.register_buffer("age_of_slot", torch.arange(self.length, device=device), persistent=False)
 
     def visit(self, features: torch.Tensor, flat: torch.Tensor, active: torch.Tensor) -> None:
         """Start a step: every trace decays by ``gamma lambda``, then the traces of ``(s, a)`` become 1.
@@ -71,8 +70,7 @@ class ReplacingTraces(nn.Module):
         ``features`` ``[B, n_active]`` are the active features, ``flat`` their weight positions under
         the taken action in ``weight.view(-1)`` (see :meth:`LinearQ.flat_index`).
         """
-        head = (int(self.head) + 1) % self.length
-        self.head.fill_(head)
+        head = self.head = (self.head + 1) % self.length
         self.valid &= ~((self.features == features[:, None, :]) & active[:, None, None])
         self.features[:, head] = features
         self.flat[:, head] = flat
@@ -80,9 +78,15 @@ class ReplacingTraces(nn.Module):
 
     def add_to(self, weight: torch.Tensor, step: torch.Tensor) -> None:
         """``weight += step_b * e_b`` for every trial ``b``; ``step`` is ``[B]`` (e.g. ``alpha delta``)."""
-        ages = (int(self.head) - self._age_of_slot) % self.length
+        ages = (self.head - self.age_of_slot) % self.length
         scaled = step.to(torch.float64)[:, None, None] * self.coefficient[ages][None, :, None] * self.valid
         weight.view(-1).index_add_(0, self.flat.view(-1), scaled.view(-1).to(weight.dtype))
+
+    def get_extra_state(self) -> dict:
+        return {"head": self.head}
+
+    def set_extra_state(self, state: dict) -> None:
+        self.head = state["head"]
 
     def clear(self, mask: torch.Tensor) -> None:
         """Set every trace of the trials in ``mask`` ``[B]`` to zero (Watkins cut, episode start)."""

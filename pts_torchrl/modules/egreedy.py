@@ -76,6 +76,7 @@ class EpsilonGreedy(TensorDictModuleBase):
         greedy_key: NestedKey = "greedy",
         draws_key: NestedKey = "draws",
         generator: torch.Generator | None = None,
+        device: torch.device | str | None = None,
     ) -> None:
         super().__init__()
         if not 0.0 <= epsilon <= 1.0:
@@ -86,7 +87,7 @@ class EpsilonGreedy(TensorDictModuleBase):
         self.in_keys = [action_value_key]
         self.out_keys = [action_key, greedy_key]
         self.generator = generator
-        self.register_buffer("epsilon", torch.tensor(float(epsilon), dtype=torch.float64))
+        self.register_buffer("epsilon", torch.tensor(float(epsilon), dtype=torch.float64, device=device))
 
     def select(self, action_value: torch.Tensor, observation: torch.Tensor, draws: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Action and greedy flag ``[B]`` (the behaviour interface shared with :class:`PolicyReuse`)."""

@@ -30,7 +30,7 @@ def pick_alternative(cumulative: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
 
 
 def _cumulative(probabilities: torch.Tensor, what: str) -> torch.Tensor:
-    if bool((probabilities < 0).any()) or not torch.allclose(probabilities.sum(-1), torch.ones((), dtype=torch.float64)):
+    if bool((probabilities < 0).any()) or not torch.allclose(probabilities.sum(-1), probabilities.new_ones(())):
         raise ValueError(f"{what} probabilities must be >= 0 and sum to 1 per row, got {probabilities.tolist()}")
     cumulative = probabilities.cumsum(-1)
     cumulative[..., -1] = 1.0
@@ -82,7 +82,12 @@ class InterTaskMapping:
         """One chi_S alternative per trial, chosen with uniforms ``u`` ``[B]``."""
         choice = pick_alternative(self.state_cumulative, u)
         mapped = torch.stack([state_map(observation) for state_map in self.state_maps])
-        return mapped[choice, torch.arange(observation.shape[0])]
+        return mapped[choice, torch.arange(observation.shape[0], device=observation.device)]
+
+    def to(self, device: torch.device | str) -> InterTaskMapping:
+        """This mapping with its tensors on ``device`` (the state maps are device-agnostic)."""
+        return InterTaskMapping(self.state_maps, self.state_probabilities.to(device), self.action_map.to(device),
+                                self.reuse_actions.to(device), self.reuse_probabilities.to(device))
 
     def reuse_action(self, source_action: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         """rho_A of source actions ``[B]``, ambiguous ones sampled with uniforms ``u`` ``[B]``."""
@@ -90,22 +95,22 @@ class InterTaskMapping:
         return self.reuse_actions[source_action, choice]
 
 
-def _tensor(values, dtype) -> torch.Tensor:
-    return torch.as_tensor(values, dtype=dtype)
+def _tensor(values, dtype, device) -> torch.Tensor:
+    return torch.as_tensor(values, dtype=dtype, device=device)
 
 
-def identity_mapping(n_actions: int) -> InterTaskMapping:
+def identity_mapping(n_actions: int, device: torch.device | str | None = None) -> InterTaskMapping:
     """Source and target share states and actions (Cart Pole -> Heavy Cart Pole)."""
     return InterTaskMapping(
         state_maps=(lambda observation: observation,),
-        state_probabilities=_tensor([1.0], torch.float64),
-        action_map=torch.arange(n_actions),
-        reuse_actions=torch.arange(n_actions)[:, None],
-        reuse_probabilities=torch.ones(n_actions, 1, dtype=torch.float64),
+        state_probabilities=_tensor([1.0], torch.float64, device),
+        action_map=torch.arange(n_actions, device=device),
+        reuse_actions=torch.arange(n_actions, device=device)[:, None],
+        reuse_probabilities=torch.ones(n_actions, 1, dtype=torch.float64, device=device),
     )
 
 
-def mountain_car_3d_to_2d() -> InterTaskMapping:
+def mountain_car_3d_to_2d(device: torch.device | str | None = None) -> InterTaskMapping:
     """Mountain Car 3D (target) -> 2D (source), Brys et al. 2015 section 4.1.
 
     chi_S: ``(x, v_x, y, v_y) -> (x, v_x)`` or ``(y, v_y)``, 1/2 each. chi_A: Neutral -> Neutral,
@@ -115,14 +120,14 @@ def mountain_car_3d_to_2d() -> InterTaskMapping:
     """
     return InterTaskMapping(
         state_maps=(select_dims([0, 1]), select_dims([2, 3])),
-        state_probabilities=_tensor([0.5, 0.5], torch.float64),
-        action_map=_tensor([1, 0, 2, 0, 2], torch.int64),
-        reuse_actions=_tensor([[1, 3], [0, 0], [2, 4]], torch.int64),
-        reuse_probabilities=_tensor([[0.5, 0.5], [1.0, 0.0], [0.5, 0.5]], torch.float64),
+        state_probabilities=_tensor([0.5, 0.5], torch.float64, device),
+        action_map=_tensor([1, 0, 2, 0, 2], torch.int64, device),
+        reuse_actions=_tensor([[1, 3], [0, 0], [2, 4]], torch.int64, device),
+        reuse_probabilities=_tensor([[0.5, 0.5], [1.0, 0.0], [0.5, 0.5]], torch.float64, device),
     )
 
 
-def mario_drop_enemies(n_actions: int = 12) -> InterTaskMapping:
+def mario_drop_enemies(n_actions: int = 12, device: torch.device | str | None = None) -> InterTaskMapping:
     """Mario with enemies (target) -> Mario without enemies (source), Brys et al. 2015 section 4.3.
 
     chi_S keeps the four booleans of the tabular state index ``[B, 1]`` and sets the enemy part to
@@ -143,8 +148,8 @@ def mario_drop_enemies(n_actions: int = 12) -> InterTaskMapping:
     drop_enemies.mario_source_state = True  # type: ignore[attr-defined]
     return InterTaskMapping(
         state_maps=(drop_enemies,),
-        state_probabilities=_tensor([1.0], torch.float64),
-        action_map=torch.arange(n_actions),
-        reuse_actions=torch.arange(n_actions)[:, None],
-        reuse_probabilities=torch.ones(n_actions, 1, dtype=torch.float64),
+        state_probabilities=_tensor([1.0], torch.float64, device),
+        action_map=torch.arange(n_actions, device=device),
+        reuse_actions=torch.arange(n_actions, device=device)[:, None],
+        reuse_probabilities=torch.ones(n_actions, 1, dtype=torch.float64, device=device),
     )

@@ -46,6 +46,7 @@ class PolicyReuse(TensorDictModuleBase):
         greedy_key: NestedKey = "greedy",
         draws_key: NestedKey = "draws",
         generator: torch.Generator | None = None,
+        device: torch.device | str | None = None,
     ) -> None:
         super().__init__()
         for name, value in (("epsilon", epsilon), ("psi", psi), ("decay", decay)):
@@ -61,7 +62,7 @@ class PolicyReuse(TensorDictModuleBase):
         self.in_keys = [action_value_key, observation_key]
         self.out_keys = [action_key, greedy_key]
         self.generator = generator
-        self.register_buffer("psi", torch.full((batch_size,), float(psi), dtype=torch.float64))
+        self.register_buffer("psi", torch.full((batch_size,), float(psi), dtype=torch.float64, device=device))
 
     def reused_action(self, observation: torch.Tensor, draws: torch.Tensor) -> torch.Tensor:
         """``rho_A(pi_src(chi_S(s)))`` ``[B]`` with the mappings sampled from ``draws``."""

@@ -63,7 +63,7 @@ class PolicyTransferShaping(TensorDictModuleBase):
     def secondary_reward(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """``R_pi(s, a)`` ``[B]`` for target observations ``[B, d]`` and target actions ``[B]``."""
         source_action = self.mapping.action_map[action][:, None]
-        total = torch.zeros(observation.shape[0], dtype=torch.float64)
+        total = torch.zeros(observation.shape[0], dtype=torch.float64, device=observation.device)
         for state_map in self.mapping.state_maps:
             total = total + self.source_policy.action_weights(state_map(observation)).gather(1, source_action).squeeze(1)
         return total / len(self.mapping.state_maps)

@@ -11,7 +11,8 @@ from tensordict.utils import NestedKey
 OffsetKind = Literal["uniform", "asymmetric"]
 
 
-def tiling_offsets(n_tilings: int, n_dims: int, kind: OffsetKind = "uniform") -> torch.Tensor:
+def tiling_offsets(n_tilings: int, n_dims: int, kind: OffsetKind = "uniform",
+                   device: torch.device | str | None = None) -> torch.Tensor:
     """Offsets ``o[k, j]`` of tiling ``k`` along dimension ``j``, in tile widths, in ``[0, 1)``.
 
     ``uniform``: ``o[k, j] = k / n_tilings``; ``asymmetric`` (displacement vector 1, 3, 5, ...):
@@ -19,10 +20,10 @@ def tiling_offsets(n_tilings: int, n_dims: int, kind: OffsetKind = "uniform") ->
     """
     if kind not in ("uniform", "asymmetric"):
         raise ValueError(f"unknown offsets {kind!r}; use 'uniform' or 'asymmetric'")
-    k = torch.arange(n_tilings, dtype=torch.float64)[:, None]
+    k = torch.arange(n_tilings, dtype=torch.float64, device=device)[:, None]
     if kind == "uniform":
         return (k / n_tilings).expand(n_tilings, n_dims).clone()
-    displacement = torch.arange(n_dims, dtype=torch.float64)[None, :] * 2 + 1
+    displacement = torch.arange(n_dims, dtype=torch.float64, device=device)[None, :] * 2 + 1
     return torch.remainder(k * displacement, n_tilings) / n_tilings
 
 
@@ -61,7 +62,7 @@ class TileCoder(TensorDictModuleBase):
         offsets: ``"uniform"`` (tiling k offset by k / n_tilings) or ``"asymmetric"``.
 
     Keyword Args:
-        in_key: observation key. out_key: features key.
+        in_key: observation key. out_key: features key. device: of the buffers (as the observations).
 
     Example:
         >>> import torch
@@ -81,13 +82,14 @@ class TileCoder(TensorDictModuleBase):
         *,
         in_key: NestedKey = "observation",
         out_key: NestedKey = "features",
+        device: torch.device | str | None = None,
     ) -> None:
         super().__init__()
         if n_tilings < 1 or tiles < 1:
             raise ValueError(f"n_tilings and tiles must be >= 1, got {n_tilings} and {tiles}")
-        bounds = torch.as_tensor(ranges, dtype=torch.float64)
-        if bounds.ndim != 2 or bounds.shape[1] != 2 or not bool((bounds[:, 1] > bounds[:, 0]).all()):
+        if not all(len(pair) == 2 and float(pair[1]) > float(pair[0]) for pair in ranges) or not ranges:
             raise ValueError(f"ranges must be (low, high) pairs with high > low, got {ranges}")
+        bounds = torch.tensor([[float(low), float(high)] for low, high in ranges], dtype=torch.float64, device=device)
         self.in_keys = [in_key]
         self.out_keys = [out_key]
         self.n_tilings, self.tiles, self.n_dims = n_tilings, tiles, bounds.shape[0]
@@ -97,9 +99,10 @@ class TileCoder(TensorDictModuleBase):
         self.register_buffer("high", bounds[:, 1].clone())
         width = bounds[:, 1] - bounds[:, 0]
         self.register_buffer("scale", torch.full_like(width, float(tiles)) / width)
-        self.register_buffer("offsets", tiling_offsets(n_tilings, self.n_dims, offsets))
-        self.register_buffer("strides", (tiles + 1) ** torch.arange(self.n_dims, dtype=torch.int64))
-        self.register_buffer("tiling_base", torch.arange(n_tilings, dtype=torch.int64) * self.tiles_per_tiling)
+        self.register_buffer("offsets", tiling_offsets(n_tilings, self.n_dims, offsets, bounds.device))
+        self.register_buffer("strides", (tiles + 1) ** torch.arange(self.n_dims, dtype=torch.int64, device=bounds.device))
+        self.register_buffer("tiling_base",
+                             torch.arange(n_tilings, dtype=torch.int64, device=bounds.device) * self.tiles_per_tiling)
 
     def indices(self, observation: torch.Tensor) -> torch.Tensor:
         """Active features ``[B, n_tilings]`` of observations ``[B, d]``."""

@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 from pts_torchrl.analysis.results import curve_rows, write_episodes
-from pts_torchrl.config import ExperimentConfig, dump_config
+from pts_torchrl.config import ConfigError, ExperimentConfig, dump_config
 from pts_torchrl.modules.artifact import load_source_policy, save_source_policy
 from pts_torchrl.trainers.checkpoint import load_checkpoint, save_atomic
 from pts_torchrl.trainers.factories import make_source_policy
@@ -80,6 +80,10 @@ class Experiment:
 
     def __init__(self, cfg: ExperimentConfig, out_dir: str | Path,
                  progress: Callable[[str, int, int], None] | None = None) -> None:
+        device = cfg.engine.device
+        if device.startswith("cuda") and not torch.cuda.is_available():
+            raise ConfigError(f"engine.device is {device!r}, but torch finds no CUDA device on this machine; "
+                              "run with --set engine.device=cpu")
         self.cfg, self.out_dir, self.progress = cfg, Path(out_dir), progress
         self.plan = plan_runs(cfg)
 

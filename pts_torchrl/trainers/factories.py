@@ -49,25 +49,25 @@ def make_task(env, encoder):
     return ClassicControlTask(env, encoder)
 
 
-def make_encoder(cfg: FeaturesConfig) -> TileCoder | TabularEncoder:
+def make_encoder(cfg: FeaturesConfig, device: torch.device | str = "cpu") -> TileCoder | TabularEncoder:
     """The feature encoder of a :class:`FeaturesConfig`."""
     if cfg.kind == "tabular":
         return TabularEncoder(cfg.n_states)
-    return TileCoder(cfg.n_tilings, cfg.tiles_per_dim, cfg.ranges, cfg.offsets)
+    return TileCoder(cfg.n_tilings, cfg.tiles_per_dim, cfg.ranges, cfg.offsets, device=device)
 
 
-def make_mapping(name: str, n_target_actions: int) -> InterTaskMapping:
+def make_mapping(name: str, n_target_actions: int, device: torch.device | str = "cpu") -> InterTaskMapping:
     """The inter-task mapping named in the config."""
     if name == "mountain_car_3d_to_2d":
-        return mountain_car_3d_to_2d()
+        return mountain_car_3d_to_2d(device)
     if name == "identity":
-        return identity_mapping(n_target_actions)
+        return identity_mapping(n_target_actions, device)
     if name == "mario_drop_enemies":
-        return mario_drop_enemies(n_target_actions)
+        return mario_drop_enemies(n_target_actions, device)
     raise ValueError(f"mapping {name!r} has no factory yet; known: mountain_car_3d_to_2d, identity, mario_drop_enemies")
 
 
 def make_source_policy(features: FeaturesConfig, weights: torch.Tensor) -> GreedySourcePolicy:
-    """The greedy policy of learned source weights ``[B, A, F]`` over the source features."""
-    encoder = make_encoder(features)
+    """The greedy policy of learned source weights ``[B, A, F]`` over the source features (on their device)."""
+    encoder = make_encoder(features, weights.device)
     return GreedySourcePolicy(encoder, LinearQ.from_weight(weights, features.n_active))

@@ -40,6 +40,8 @@ class OnlineTrainer(nn.Module):
         shaping: ``None`` or a module with ``shaping_reward(transition) -> F``.
         episodes: episodes per trial. seed: of the learner's draws. chunk_steps: draws per chunk.
         corrected_selection: act on ``Q + Phi`` instead of Q (needs PTS shaping).
+
+    Everything runs on the device of ``q.weight``; the task and the other modules must live there too.
     """
 
     def __init__(self, task: Task, q: LinearQ, learner: TDLambda, behaviour: nn.Module, shaping: nn.Module | None = None,
@@ -51,13 +53,13 @@ class OnlineTrainer(nn.Module):
             raise ValueError("corrected_selection needs PTS shaping (a module with a Phi head)")
         self.task, self.q, self.learner, self.behaviour, self.shaping = task, q, learner, behaviour, shaping
         self.episodes, self.corrected_selection = episodes, corrected_selection
-        batch = q.weight.shape[0]
-        self.draws = DrawStream(seed, batch, chunk_steps)
-        self.register_buffer("episode", torch.zeros(batch, dtype=torch.int64))
-        self.register_buffer("episode_step", torch.zeros(batch, dtype=torch.int64))
-        self.register_buffer("episode_return", torch.zeros(batch, dtype=torch.float64))
-        self.register_buffer("steps", torch.zeros(batch, episodes, dtype=torch.int64))
-        self.register_buffer("returns", torch.zeros(batch, episodes, dtype=torch.float64))
+        batch, device = q.weight.shape[0], q.weight.device
+        self.draws = DrawStream(seed, batch, chunk_steps, device)
+        self.register_buffer("episode", torch.zeros(batch, dtype=torch.int64, device=device))
+        self.register_buffer("episode_step", torch.zeros(batch, dtype=torch.int64, device=device))
+        self.register_buffer("episode_return", torch.zeros(batch, dtype=torch.float64, device=device))
+        self.register_buffer("steps", torch.zeros(batch, episodes, dtype=torch.int64, device=device))
+        self.register_buffer("returns", torch.zeros(batch, episodes, dtype=torch.float64, device=device))
         self.state = task.initial()
         self.features = task.features(self.state)
         self.action, _ = behaviour.select(self.selection_values(self.features), task.observation(self.state),

@@ -57,28 +57,30 @@ class TorchRun:
 
     def __init__(self, setup: RunSetup) -> None:
         cfg, task_cfg, learner_cfg = setup.cfg, setup.task, setup.learner
-        batch, dtype = cfg.trials, DTYPES[cfg.engine.dtype]
-        env = make_env(task_cfg.env, batch, setup.spec.seed + 1, dtype)
-        encoder = make_encoder(task_cfg.features)
+        batch, dtype, device = cfg.trials, DTYPES[cfg.engine.dtype], torch.device(cfg.engine.device)
+        env = make_env(task_cfg.env, batch, setup.spec.seed + 1, dtype, device)
+        encoder = make_encoder(task_cfg.features, device)
         self.env = env
         task = make_task(env, encoder)
         n_active = task_cfg.features.n_active
-        q = LinearQ(batch, task.n_actions, encoder.n_features, n_active, learner_cfg.initial_value, dtype=dtype)
+        q = LinearQ(batch, task.n_actions, encoder.n_features, n_active, learner_cfg.initial_value, dtype=dtype,
+                    device=device)
         learner = TDLambda(q, learner_cfg.kind, learner_cfg.alpha, learner_cfg.gamma, learner_cfg.lmbda,
                            learner_cfg.trace_threshold)
-        behaviour, shaping = EpsilonGreedy(learner_cfg.epsilon), None
+        behaviour, shaping = EpsilonGreedy(learner_cfg.epsilon, device=device), None
         if task_cfg.shaping.kind == "cart_pole_angle":
             shaping = StatePotentialShaping(cart_pole_angle_potential(task_cfg.shaping.scale), learner_cfg.gamma)
         transfer = cfg.transfer
         if setup.uses_pts or setup.uses_ppr:
-            source = make_source_policy(cfg.source.features, setup.source_weights)
-            mapping = make_mapping(transfer.mapping, task.n_actions)
+            source = make_source_policy(cfg.source.features, setup.source_weights.to(device))
+            mapping = make_mapping(transfer.mapping, task.n_actions, device)
         if setup.uses_ppr:
-            behaviour = PolicyReuse(source, mapping, batch, learner_cfg.epsilon, transfer.ppr.psi, transfer.ppr.decay)
+            behaviour = PolicyReuse(source, mapping, batch, learner_cfg.epsilon, transfer.ppr.psi, transfer.ppr.decay,
+                                    device=device)
         if setup.uses_pts:
             shaping = PolicyTransferShaping(source, mapping, batch, encoder.n_features, n_active, transfer.pts.beta,
                                             learner_cfg.gamma, learner_cfg.lmbda, learner_cfg.trace_threshold,
-                                            transfer.pts.static, dtype=dtype)
+                                            transfer.pts.static, dtype=dtype, device=device)
         corrected = setup.uses_pts and transfer.pts.corrected_selection and not transfer.pts.static
         self.trainer = OnlineTrainer(task, q, learner, behaviour, shaping,
                                      episodes=setup.spec.episodes, seed=setup.spec.seed,
@@ -112,7 +114,8 @@ class TorchRun:
 
     def results(self) -> tuple[np.ndarray, np.ndarray, torch.Tensor]:
         """Steps ``[B, E]``, returns ``[B, E]`` and the final Q weights ``[B, A, F]``."""
-        return self.trainer.steps.numpy().copy(), self.trainer.returns.numpy().copy(), self.trainer.q.weight.clone()
+        t = self.trainer
+        return t.steps.cpu().numpy().copy(), t.returns.cpu().numpy().copy(), t.q.weight.detach().cpu().clone()
 
     def state_dict(self) -> dict:
         t = self.trainer

@@ -284,8 +284,8 @@ def mario_step_inplace(
     """
     c, ic = _constants(params)
     batch = action.shape[0]
-    reward = torch.empty(batch, dtype=torch.float32)
-    terminated = torch.empty(batch, dtype=torch.bool)
+    reward = torch.empty(batch, dtype=torch.float32, device="cpu")  # a CPU kernel
+    terminated = torch.empty(batch, dtype=torch.bool, device="cpu")
     lv = level
     _kernel(lv.kind3.numpy(), lv.cell.numpy(), lv.solid.numpy(), lv.collect.numpy(), lv.cell_value.numpy(),
             lv.cell_is_item.numpy(), lv.item_cell.numpy(), lv.enemy_height.numpy(), lv.width, lv.height,
