@@ -80,13 +80,21 @@ def measure(run, seconds: float, repeats: int, warmup: float) -> tuple[list[floa
     run.advance(warmup)
     rates, cpu_rates = [], []
     for _ in range(repeats):
+        synchronize()
         start, cpu = time.perf_counter(), time.process_time()
         steps = run.advance(seconds)
+        synchronize()
         rates.append(steps / (time.perf_counter() - start))
         cpu_rates.append(steps / max(time.process_time() - cpu, 1e-9))
         if run.finished:
             raise RuntimeError("the timed run finished its episodes; raise LOG_ENTRIES or shorten the spans")
     return rates, cpu_rates
+
+
+def synchronize() -> None:
+    """Wait for queued GPU work (a no-op without CUDA), so a span's wall time holds all its work."""
+    if torch.cuda.is_available():
+        torch.cuda.synchronize()
 
 
 def run_cases(script: str | Path, cases: list[list[str]], timeout: float | None = None) -> list[dict]:

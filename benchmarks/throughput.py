@@ -30,10 +30,18 @@ rate of the case that runs that kind of run (see ``RATE_OF``), and issue 6's tar
 Rows carry ``path``: ``fused``, ``torch`` or ``mushroom-rl``. ``--quick`` runs tiny spans at
 B = 2 in this one process (peak RSS then accumulates): the smoke test's setting.
 
+``--device cuda`` measures the same cases on the torch path (``engine.backend=torch``,
+``engine.device=cuda``; the fused path is CPU-only) and adds ``peak_device_mb``, the peak of
+``torch.cuda.max_memory_allocated``. The torch path's source tables (``--backend torch``, implied by a
+GPU) are learned untimed on the CPU fused path at B = min(B, 100) and repeated to B. A case whose Q
+(and Phi) tables would not fit in 90% of the free device memory is a skip note. ``--batches``
+replaces every case's batch sizes (not MushroomRL's).
+
     python benchmarks/throughput.py               # a table and the estimate
     python benchmarks/throughput.py --json        # one JSON object per line (the estimate last)
     python benchmarks/throughput.py --cases mc2d-qlambda mushroomrl-mc2d --seconds 5
     python benchmarks/throughput.py --rows rows.jsonl   # the estimate again from saved --json rows
+    python benchmarks/throughput.py --device cuda --batches 100 10000 --json   # a GPU (docs/benchmarks.md)
 """
 from __future__ import annotations
 
@@ -44,6 +52,7 @@ import time
 
 import torch
 
+from pts_torchrl.trainers.factories import DTYPES, make_encoder, make_env
 from pts_torchrl.trainers.runs import TorchRun
 
 from _common import CONFIGS, build_run, config, learned_source, machine, measure, peak_rss_mb, run_cases
@@ -57,6 +66,8 @@ CASES: dict[str, tuple[int, ...]] = {
 }
 SOURCE_EPISODES = 25
 """Source episodes learned before the timed transfer runs (the paper's first transfer point)."""
+SOURCE_BATCH = 100
+"""The torch path's source tables are learned (fused, CPU) at most this many trials at a time, then repeated."""
 
 # Mean agent-steps per episode of each run of the paper plan (``RunSpec.name``), measured once with the
 # fused engine: `pts-torchrl run configs/<family>.yaml --profile paper --set trials=5` (Mario: trials=2),
@@ -97,22 +108,49 @@ def _skip(case: str, batch: int, why: str) -> dict:
             "agent_steps_per_cpu_s": None, "skipped": why}
 
 
-def build(case: str, batch: int):
+CASE_RUNS = {"mc2d-qlambda": ("mountain_car.yaml", "source", "base"),
+             "mc3d-sarsa-pts-ppr": ("mountain_car.yaml", "target", "pts+ppr"),
+             "heavy-cartpole-qlambda-pts": ("cart_pole.yaml", "target", "pts"),
+             "mario-qlambda-pts": ("mario.yaml", "target", "pts")}
+"""Each case's config, phase and method."""
+
+
+def case_config(case: str, batch: int, device: str = "cpu", backend: str = "fused"):
+    """The paper-profile config of ``case`` at ``trials=batch`` on ``device`` and ``backend``."""
+    return config(CASE_RUNS[case][0], backend, batch, f"engine.device={device}")
+
+
+def table_bytes(case: str, batch: int, device: str) -> int:
+    """Bytes of the learner's Q table and, with PTS, of Phi: ``B x A x F`` each."""
+    cfg = case_config(case, batch, device, "torch")
+    _, phase, method = CASE_RUNS[case]
+    task = cfg.source if phase == "source" else cfg.target
+    n_actions = make_env(task.env, 1, 0, DTYPES[cfg.engine.dtype]).n_actions
+    tables = 2 if "pts" in method else 1
+    return tables * batch * n_actions * make_encoder(task.features).n_features * DTYPES[cfg.engine.dtype].itemsize
+
+
+def source_table(case: str, batch: int, backend: str) -> torch.Tensor:
+    """The source weights ``[B, A_src, F_src]`` of a transfer case: learned on the CPU (fused) or random (Mario)."""
+    if case == "mario-qlambda-pts":
+        n_states = case_config(case, 1).source.features.n_states
+        return torch.rand((batch, MARIO_ACTIONS, n_states), dtype=torch.float64, generator=torch.Generator().manual_seed(0))
+    learn_at = batch if backend == "fused" else min(batch, SOURCE_BATCH)
+    learned = learned_source(case_config(case, learn_at), SOURCE_EPISODES)
+    return learned.repeat(-(-batch // learn_at), 1, 1)[:batch]
+
+
+def build(case: str, batch: int, device: str = "cpu", backend: str = "fused"):
     """The timed run of ``case`` (learned source tables are trained here, untimed)."""
-    if case == "mc2d-qlambda":
-        return build_run(config("mountain_car.yaml", "fused", batch), "source")
-    if case == "mc3d-sarsa-pts-ppr":
-        cfg = config("mountain_car.yaml", "fused", batch)
-        return build_run(cfg, "target", "pts+ppr", learned_source(cfg, SOURCE_EPISODES))
-    if case == "heavy-cartpole-qlambda-pts":
-        cfg = config("cart_pole.yaml", "fused", batch)
-        return build_run(cfg, "target", "pts", learned_source(cfg, SOURCE_EPISODES))
-    cfg = config("mario.yaml", "fused", batch)
-    source = torch.rand((batch, MARIO_ACTIONS, cfg.source.features.n_states), dtype=torch.float64,
-                        generator=torch.Generator().manual_seed(0))
+    _, phase, method = CASE_RUNS[case]
+    cfg = case_config(case, batch, device, backend)
+    if phase == "source":
+        return build_run(cfg, "source")
     try:
-        return build_run(cfg, "target", "pts", source)
+        return build_run(cfg, "target", method, source_table(case, batch, backend))
     except Exception as error:  # Mario not wired (yet): any failure to build is a skip note, never an error
+        if case != "mario-qlambda-pts":
+            raise
         raise RuntimeError(f"{type(error).__name__}: {error}") from error
 
 
@@ -164,7 +202,18 @@ def mushroom_rate(seconds: float, repeats: int, warmup: float) -> tuple[list[flo
     return rates, cpu_rates
 
 
-def run_one(case: str, batch: int, seconds: float, repeats: int, warmup: float) -> dict:
+def device_room(case: str, batch: int, device: str) -> str | None:
+    """Why ``case`` cannot be measured at ``batch`` on ``device`` (its tables do not fit), else ``None``."""
+    if device == "cpu":
+        return None
+    need, free = table_bytes(case, batch, device), torch.cuda.mem_get_info(torch.device(device))[0]
+    if need > 0.9 * free:
+        return f"its tables need {need / 2**30:.1f} GiB, {device} has {free / 2**30:.1f} GiB free"
+    return None
+
+
+def run_one(case: str, batch: int, seconds: float, repeats: int, warmup: float, device: str = "cpu",
+            backend: str = "fused") -> dict:
     if case == "mushroomrl-mc2d":
         try:
             import mushroom_rl  # noqa: F401
@@ -173,15 +222,22 @@ def run_one(case: str, batch: int, seconds: float, repeats: int, warmup: float) 
                                       "pip install -e '.[bench]'")
         (rates, cpu_rates), path = mushroom_rate(seconds, repeats, warmup), "mushroom-rl"
     else:
+        too_big = device_room(case, batch, device)
+        if too_big:
+            return _skip(case, batch, too_big)
         try:
-            run = build(case, batch)
+            run = build(case, batch, device, backend)
         except RuntimeError as error:
             if case != "mario-qlambda-pts":
                 raise
             return _skip(case, batch, f"configs/mario.yaml cannot run yet ({error})")
         (rates, cpu_rates), path = measure(run, seconds, repeats, warmup), "torch" if isinstance(run, TorchRun) else "fused"
-    return {"case": case, "batch": batch, "path": path, "agent_steps_per_s": round(statistics.median(rates)),
-            "peak_rss_mb": peak_rss_mb(), "agent_steps_per_cpu_s": round(statistics.median(cpu_rates))}
+    row = {"case": case, "batch": batch, "path": path, "agent_steps_per_s": round(statistics.median(rates)),
+           "peak_rss_mb": peak_rss_mb(), "agent_steps_per_cpu_s": round(statistics.median(cpu_rates))}
+    if device != "cpu" and case != "mushroomrl-mc2d":
+        row["device"] = torch.cuda.get_device_name(torch.device(device))
+        row["peak_device_mb"] = round(torch.cuda.max_memory_allocated(torch.device(device)) / 2**20, 1)
+    return row
 
 
 def expected_agent_steps(family: str, cfg) -> dict[str, float]:
@@ -246,7 +302,8 @@ def show(row: dict, as_json: bool) -> None:
         print(f"{row['case']:<27} B={row['batch']:<5d} skipped: {row['skipped']}", flush=True)
     else:
         print(f"{row['case']:<27} B={row['batch']:<5d} {row['path']:<11} {row['agent_steps_per_s']:>12,d} agent-steps/s"
-              f" ({row['agent_steps_per_cpu_s']:>10,d} per CPU-s)  peak RSS {row['peak_rss_mb']:>7,.0f} MB", flush=True)
+              f" ({row['agent_steps_per_cpu_s']:>10,d} per CPU-s)  peak RSS {row['peak_rss_mb']:>7,.0f} MB"
+              + (f", {row['device']} {row['peak_device_mb']:,.0f} MB" if "device" in row else ""), flush=True)
 
 
 def show_estimate(est: dict, as_json: bool) -> None:
@@ -272,26 +329,35 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="tiny spans at B=2, in this process")
     parser.add_argument("--json", action="store_true", help="one JSON object per line")
     parser.add_argument("--rows", help="no measuring: the estimate and targets from the rows of an earlier --json run")
+    parser.add_argument("--device", default="cpu", help="cpu, cuda or cuda:N (a GPU implies --backend torch)")
+    parser.add_argument("--backend", choices=["fused", "torch"], default="fused", help="the engine (default fused)")
+    parser.add_argument("--batches", nargs="+", type=int, help="batch sizes for every case (default: each case's own)")
     parser.add_argument("--one", nargs=2, metavar=("CASE", "B"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     timing = (args.seconds, args.repeats, args.warmup)
+    if args.device != "cpu":
+        if not torch.cuda.is_available():
+            parser.error(f"--device {args.device}: torch finds no CUDA device on this machine")
+        args.backend = "torch"
     if args.one:
-        show(run_one(args.one[0], int(args.one[1]), *timing), args.json)
+        show(run_one(args.one[0], int(args.one[1]), *timing, args.device, args.backend), args.json)
         return
     if not args.json:
-        print("machine:", machine())
+        print("machine:", machine(), "device:", args.device, "backend:", args.backend)
     rows = []
     if args.rows:
         with open(args.rows) as f:
             rows = [row for row in map(json.loads, f) if "case" in row]
         args.cases = []
     for case in args.cases:
-        for batch in CASES[case]:
+        batches = CASES[case] if args.batches is None or case == "mushroomrl-mc2d" else args.batches
+        for batch in batches:
             if args.quick:
                 batch = 1 if case == "mushroomrl-mc2d" else 2
-                found = [run_one(case, batch, 0.05, 1, 0.05)]
+                found = [run_one(case, batch, 0.05, 1, 0.05, args.device, args.backend)]
             else:
-                common = ["--seconds", str(args.seconds), "--repeats", str(args.repeats), "--warmup", str(args.warmup)]
+                common = ["--seconds", str(args.seconds), "--repeats", str(args.repeats), "--warmup", str(args.warmup),
+                          "--device", args.device, "--backend", args.backend]
                 found = run_cases(__file__, [[case, str(batch), *common]])
             for row in found:
                 show(row, args.json)

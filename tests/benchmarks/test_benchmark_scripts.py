@@ -6,11 +6,13 @@ import subprocess
 import sys
 from pathlib import Path
 
+import torch
+
 BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
 
 
-def run_json(script: str) -> list[dict]:
-    out = subprocess.run([sys.executable, str(BENCHMARKS / script), "--quick", "--json"], check=True, text=True,
+def run_json(script: str, *args: str) -> list[dict]:
+    out = subprocess.run([sys.executable, str(BENCHMARKS / script), "--quick", "--json", *args], check=True, text=True,
                          stdout=subprocess.PIPE, timeout=120).stdout
     return [json.loads(line) for line in out.splitlines()]
 
@@ -37,3 +39,22 @@ def test_throughput_script_measures_every_case_or_notes_a_skip_and_estimates_the
             assert row["agent_steps_per_s"] > 0 and row["peak_rss_mb"] > 0
     assert estimate["estimate"] == "reproduce all --profile paper" and estimate["minutes"] > 0
     assert {"mountain_car/source", "mountain_car/target", "cart_pole/source", "cart_pole/target"} <= set(estimate["parts"])
+
+
+def test_throughput_script_runs_the_torch_path():
+    rows = run_json("throughput.py", "--backend", "torch", "--cases", "mc2d-qlambda", "mc3d-sarsa-pts-ppr")
+    assert [(row["case"], row["path"]) for row in rows[:-1]] == [("mc2d-qlambda", "torch"), ("mc3d-sarsa-pts-ppr", "torch")]
+    assert all(row["agent_steps_per_s"] > 0 for row in rows[:-1])
+
+
+def test_the_torch_paths_source_tables_are_learned_in_blocks_and_repeated(monkeypatch):
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    import throughput
+
+    monkeypatch.setattr(throughput, "SOURCE_EPISODES", 2)
+    monkeypatch.setattr(throughput, "SOURCE_BATCH", 2)
+    table = throughput.source_table("mc3d-sarsa-pts-ppr", 5, "torch")
+    assert table.shape == (5, 3, 1694)
+    assert torch.equal(table[0], table[2]) and torch.equal(table[0], table[4]) and torch.equal(table[1], table[3])
+    assert not torch.equal(table[0], table[1])
+    assert throughput.table_bytes("mc3d-sarsa-pts-ppr", 10, "cpu") == 2 * 10 * 5 * 14 * 11**4 * 8
