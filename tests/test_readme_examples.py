@@ -12,10 +12,14 @@ README = Path(__file__).resolve().parent.parent / "README.md"
 def test_the_readme_python_blocks_run_and_learn():
     torch.set_num_threads(1)
     blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
-    assert len(blocks) == 2
+    assert len(blocks) == 3
     namespace: dict = {}
-    for block in blocks:
+    for block in blocks[:2]:
         exec(compile(block, str(README), "exec"), namespace)
     assert namespace["rollout"]["action"].shape == (8, 100)
     steps = namespace["log"].steps
     assert steps.shape == (8, 10) and bool((steps > 0).all())
+    exec(compile(blocks[2], str(README), "exec"), namespace)  # the neural Q beside PTS and PPR
+    steps, net = namespace["log"].steps, namespace["net"]
+    assert steps.shape == (8, 10) and bool((steps > 0).all())
+    assert namespace["pts"].phi.weight.any() and all(p.grad is not None for p in net.parameters())

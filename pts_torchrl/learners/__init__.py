@@ -1,9 +1,10 @@
 """Eligibility traces and the TD(lambda) control learners."""
 from __future__ import annotations
 
+from pts_torchrl.learners.semi_gradient import SemiGradientTD
 from pts_torchrl.learners.td_errors import q_learning_td_error, sarsa_td_error
 from pts_torchrl.learners.td_lambda import SarsaLambda, TDLambda, WatkinsQLambda
 from pts_torchrl.learners.traces import ReplacingTraces, trace_length
 
-__all__ = ["ReplacingTraces", "SarsaLambda", "TDLambda", "WatkinsQLambda", "q_learning_td_error",
+__all__ = ["ReplacingTraces", "SarsaLambda", "SemiGradientTD", "TDLambda", "WatkinsQLambda", "q_learning_td_error",
            "sarsa_td_error", "trace_length"]

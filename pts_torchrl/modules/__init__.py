@@ -5,6 +5,7 @@ from pts_torchrl.modules.artifact import ArtifactError, load_source_policy, save
 from pts_torchrl.modules.egreedy import EpsilonGreedy, epsilon_greedy, greedy_action, is_greedy
 from pts_torchrl.modules.linear_q import LinearQ
 from pts_torchrl.modules.mappings import InterTaskMapping, identity_mapping, mountain_car_3d_to_2d, select_dims
+from pts_torchrl.modules.mlp_q import BatchedMLPQ
 from pts_torchrl.modules.policy_reuse import PolicyReuse
 from pts_torchrl.modules.shaping import PolicyTransferShaping, StatePotentialShaping, cart_pole_angle_potential
 from pts_torchrl.modules.source_policy import CallableSourcePolicy, GreedySourcePolicy
@@ -12,7 +13,7 @@ from pts_torchrl.modules.tabular import TabularEncoder
 from pts_torchrl.modules.tile_coder import TileCoder, tile_indices, tiling_offsets
 
 __all__ = [
-    "ArtifactError", "load_source_policy", "save_source_policy", "CallableSourcePolicy", "EpsilonGreedy", "GreedySourcePolicy", "InterTaskMapping", "LinearQ", "PolicyReuse",
+    "ArtifactError", "load_source_policy", "save_source_policy", "BatchedMLPQ", "CallableSourcePolicy", "EpsilonGreedy", "GreedySourcePolicy", "InterTaskMapping", "LinearQ", "PolicyReuse",
     "PolicyTransferShaping", "StatePotentialShaping", "TabularEncoder", "TileCoder", "cart_pole_angle_potential",
     "epsilon_greedy", "greedy_action", "identity_mapping", "is_greedy", "mountain_car_3d_to_2d", "select_dims",
     "tile_indices", "tiling_offsets",

@@ -4,6 +4,7 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
+from torch import nn
 
 from pts_torchrl.learners.td_lambda import TDLambda
 from pts_torchrl.modules.linear_q import LinearQ
@@ -30,7 +31,9 @@ class PolicyTransferShaping(TensorDictModuleBase):
     2022). Order of one step: read ``Phi_t(s, a)``; update Phi
     on ``(s, a, -R_pi, s', a')``; compute F with the updated Phi. ``static=True`` uses the fixed
     potential ``Phi = R_pi`` (the paper's Eq. 2). The Q head of the learner can be anything: only the
-    features, actions and observations of the transition are read.
+    features, actions and observations of the transition are read. With ``encoder`` (e.g. a
+    :class:`TileCoder`) Phi reads its own features ``encoder.indices(observation)`` and ignores the
+    transition's: the way to put PTS beside a Q head without features, such as a neural Q.
 
     In a tensordict: reads ``"features"``, ``"action"``, ``"observation"``, ``("next", "features")``,
     ``("next", "action")``, ``("next", "observation")``, ``("next", "terminated")``,
@@ -49,11 +52,15 @@ class PolicyTransferShaping(TensorDictModuleBase):
 
     def __init__(self, source_policy: SourcePolicy, mapping: InterTaskMapping, batch_size: int, n_features: int,
                  n_active: int, beta: float, gamma: float, lmbda: float, trace_threshold: float = 1e-3,
-                 static: bool = False, *, dtype: torch.dtype = torch.float32, device: torch.device | str | None = None) -> None:
+                 static: bool = False, *, encoder: nn.Module | None = None, dtype: torch.dtype = torch.float32,
+                 device: torch.device | str | None = None) -> None:
         super().__init__()
         if source_policy.n_actions != mapping.n_source_actions:
             raise ValueError(f"the source policy has {source_policy.n_actions} actions, the mapping {mapping.n_source_actions}")
+        if encoder is not None and encoder.n_features != n_features:
+            raise ValueError(f"the encoder has {encoder.n_features} features, Phi was given n_features={n_features}")
         self.source_policy, self.mapping, self.gamma, self.static = source_policy, mapping, gamma, static
+        self.encoder = encoder
         self.phi = LinearQ(batch_size, mapping.n_target_actions, n_features, n_active, 0.0, dtype=dtype, device=device)
         self.learner = TDLambda(self.phi, "sarsa_lambda", alpha=beta, gamma=gamma, lmbda=lmbda, trace_threshold=trace_threshold)
         self.in_keys = ["features", "action", "observation", ("next", "features"), ("next", "action"),
@@ -68,6 +75,14 @@ class PolicyTransferShaping(TensorDictModuleBase):
             total = total + self.source_policy.action_weights(state_map(observation)).gather(1, source_action).squeeze(1)
         return total / len(self.mapping.state_maps)
 
+    def phi_features(self, features: torch.Tensor, observation: torch.Tensor) -> torch.Tensor:
+        """Phi's active features: ``encoder.indices(observation)`` with an encoder, else the learner's ``features``."""
+        return features if self.encoder is None else self.encoder.indices(observation)
+
+    def potential(self, features: torch.Tensor, observation: torch.Tensor) -> torch.Tensor:
+        """``Phi(s, .)`` ``[B, A]`` (what corrected selection adds to Q)."""
+        return self.phi.values(self.phi_features(features, observation))
+
     def shaping(self, features: torch.Tensor, action: torch.Tensor, observation: torch.Tensor,
                 next_features: torch.Tensor, next_action: torch.Tensor, next_observation: torch.Tensor,
                 terminated: torch.Tensor, done: torch.Tensor, active: torch.Tensor | None = None) -> torch.Tensor:
@@ -75,6 +90,8 @@ class PolicyTransferShaping(TensorDictModuleBase):
         discount = self.gamma * (~terminated).to(torch.float64)
         if self.static:
             return discount * self.secondary_reward(next_observation, next_action) - self.secondary_reward(observation, action)
+        features = self.phi_features(features, observation)
+        next_features = self.phi_features(next_features, next_observation)
         phi_sa = self.phi.value(features, action).to(torch.float64)
         self.learner.update(features, action, -self.secondary_reward(observation, action), self.phi.values(next_features),
                             next_action, torch.ones_like(done), terminated, done, active)

@@ -7,9 +7,7 @@ from typing import Callable
 import torch
 from torch import nn
 
-from pts_torchrl.learners.td_lambda import TDLambda
 from pts_torchrl.modules.egreedy import is_greedy
-from pts_torchrl.modules.linear_q import LinearQ
 from pts_torchrl.modules.transition import Transition
 from pts_torchrl.trainers.draws import DrawStream
 from pts_torchrl.trainers.task import Task
@@ -34,42 +32,50 @@ class OnlineTrainer(nn.Module):
 
     Args:
         task: the batched dynamics and features (:class:`~pts_torchrl.trainers.ClassicControlTask`).
-        q: the learner's Q head; learner: its :class:`~pts_torchrl.learners.TDLambda` update.
+        q: the learner's Q head, with ``values(features) -> [B, A]``: a :class:`~pts_torchrl.modules.LinearQ`
+            or a neural head (:class:`~pts_torchrl.modules.BatchedMLPQ`, whose "features" are observations).
+        learner: its update, :class:`~pts_torchrl.learners.TDLambda` or
+            :class:`~pts_torchrl.learners.SemiGradientTD`.
         behaviour: ``select(action_value, observation, draws) -> (action, greedy)`` and
             ``end_episodes(mask)``.
         shaping: ``None`` or a module with ``shaping_reward(transition) -> F``.
         episodes: episodes per trial. seed: of the learner's draws. chunk_steps: draws per chunk.
         corrected_selection: act on ``Q + Phi`` instead of Q (needs PTS shaping).
 
-    Everything runs on the device of ``q.weight``; the task and the other modules must live there too.
+    Everything runs on the device of the task's features; the modules must live there too. Steps run
+    without autograd (a neural learner enables it for its own update).
     """
 
-    def __init__(self, task: Task, q: LinearQ, learner: TDLambda, behaviour: nn.Module, shaping: nn.Module | None = None,
-                 *, episodes: int, seed: int, chunk_steps: int = 1024, corrected_selection: bool = False) -> None:
+    def __init__(self, task: Task, q: nn.Module, learner: nn.Module, behaviour: nn.Module,
+                 shaping: nn.Module | None = None, *, episodes: int, seed: int, chunk_steps: int = 1024,
+                 corrected_selection: bool = False) -> None:
         super().__init__()
         if episodes < 1:
             raise ValueError(f"episodes must be >= 1, got {episodes}")
-        if corrected_selection and not hasattr(shaping, "phi"):
+        if corrected_selection and not hasattr(shaping, "potential"):
             raise ValueError("corrected_selection needs PTS shaping (a module with a Phi head)")
         self.task, self.q, self.learner, self.behaviour, self.shaping = task, q, learner, behaviour, shaping
         self.episodes, self.corrected_selection = episodes, corrected_selection
-        batch, device = q.weight.shape[0], q.weight.device
+        self.state = task.initial()
+        self.features = task.features(self.state)
+        batch, device = self.features.shape[0], self.features.device
         self.draws = DrawStream(seed, batch, chunk_steps, device)
         self.register_buffer("episode", torch.zeros(batch, dtype=torch.int64, device=device))
         self.register_buffer("episode_step", torch.zeros(batch, dtype=torch.int64, device=device))
         self.register_buffer("episode_return", torch.zeros(batch, dtype=torch.float64, device=device))
         self.register_buffer("steps", torch.zeros(batch, episodes, dtype=torch.int64, device=device))
         self.register_buffer("returns", torch.zeros(batch, episodes, dtype=torch.float64, device=device))
-        self.state = task.initial()
-        self.features = task.features(self.state)
-        self.action, _ = behaviour.select(self.selection_values(self.features), task.observation(self.state),
-                                          self.draws.initial())
+        observation = task.observation(self.state)
+        with torch.no_grad():
+            self.action, _ = behaviour.select(self.selection_values(self.features, observation), observation,
+                                              self.draws.initial())
         self.agent_steps = 0
 
-    def selection_values(self, features: torch.Tensor, values: torch.Tensor | None = None) -> torch.Tensor:
+    def selection_values(self, features: torch.Tensor, observation: torch.Tensor,
+                         values: torch.Tensor | None = None) -> torch.Tensor:
         """What the behaviour maximises: Q, or Q + Phi with ``corrected_selection``."""
         values = self.q.values(features) if values is None else values
-        return values + self.shaping.phi.values(features) if self.corrected_selection else values
+        return values + self.shaping.potential(features, observation) if self.corrected_selection else values
 
     @property
     def active(self) -> torch.Tensor:
@@ -79,6 +85,7 @@ class OnlineTrainer(nn.Module):
     def finished(self) -> bool:
         return not bool(self.active.any())
 
+    @torch.no_grad()
     def step(self) -> None:
         """One agent-step of every unfinished trial."""
         task, active = self.task, self.active
@@ -92,8 +99,8 @@ class OnlineTrainer(nn.Module):
         next_values = self.q.values(next_features)
         draws = self.draws.next_step()
         next_observation = task.observation(next_state)
-        next_action, _ = self.behaviour.select(self.selection_values(next_features, next_values), next_observation,
-                                               draws[:, 0])
+        next_action, _ = self.behaviour.select(self.selection_values(next_features, next_observation, next_values),
+                                               next_observation, draws[:, 0])
         next_greedy = is_greedy(next_values, next_action)  # Watkins' cut looks at Q, whatever the selection
         total_reward = reward.to(torch.float64)
         if self.shaping is not None:
@@ -119,7 +126,8 @@ class OnlineTrainer(nn.Module):
         self.behaviour.end_episodes(ended)
         next_state = self.task.reset(next_state, done)
         next_features = torch.where(done[:, None], self.task.features(next_state), next_features)
-        first_action, _ = self.behaviour.select(self.selection_values(next_features), self.task.observation(next_state), draws)
+        observation = self.task.observation(next_state)
+        first_action, _ = self.behaviour.select(self.selection_values(next_features, observation), observation, draws)
         return next_state, next_features, torch.where(done, first_action, next_action)
 
     def run(self, progress: Callable[["OnlineTrainer"], None] | None = None, every: int = 1000) -> EpisodeLog:

@@ -36,6 +36,8 @@ class Task(Protocol):
 class ClassicControlTask:
     """A classic-control env's pure dynamics and an encoder, called without TensorDict overhead.
 
+    Without an encoder the features are the observation itself (for a neural Q head).
+
     Example:
         >>> import torch
         >>> from pts_torchrl.envs import MountainCarEnv
@@ -47,7 +49,7 @@ class ClassicControlTask:
         (torch.Size([2, 14]), [-1.0, -1.0])
     """
 
-    def __init__(self, env: BatchedClassicControlEnv, encoder) -> None:
+    def __init__(self, env: BatchedClassicControlEnv, encoder=None) -> None:
         if len(env.batch_size) != 1:
             raise ValueError(f"the online loop needs a 1-d batch of copies, got batch_size {tuple(env.batch_size)}")
         self.env, self.encoder = env, encoder
@@ -63,7 +65,7 @@ class ClassicControlTask:
         return self.env.physics(state, action)
 
     def features(self, state: torch.Tensor) -> torch.Tensor:
-        return self.encoder.indices(state)
+        return state if self.encoder is None else self.encoder.indices(state)
 
     def observation(self, state: torch.Tensor) -> torch.Tensor:
         return state
