@@ -84,11 +84,6 @@ class InterTaskMapping:
         mapped = torch.stack([state_map(observation) for state_map in self.state_maps])
         return mapped[choice, torch.arange(observation.shape[0], device=observation.device)]
 
-    def to(self, device: torch.device | str) -> InterTaskMapping:
-        """This mapping with its tensors on ``device`` (the state maps are device-agnostic)."""
-        return InterTaskMapping(self.state_maps, self.state_probabilities.to(device), self.action_map.to(device),
-                                self.reuse_actions.to(device), self.reuse_probabilities.to(device))
-
     def reuse_action(self, source_action: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         """rho_A of source actions ``[B]``, ambiguous ones sampled with uniforms ``u`` ``[B]``."""
         choice = pick_alternative(self.reuse_cumulative[source_action], u)
