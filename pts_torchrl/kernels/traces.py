@@ -51,6 +51,20 @@ def trace_replace(feat, act, val, pos, count, x, a):
 
 
 @leaf
+def trace_drop(feat, act, val, pos, count, i):
+    """Drop live entry ``i`` (its trace fell under the threshold); the last entry takes its slot. Returns the count."""
+    pos[feat[i]] = -1
+    count -= 1
+    if i != count:
+        g = feat[count]
+        feat[i] = g
+        act[i] = act[count]
+        val[i] = val[count]
+        pos[g] = i
+    return count
+
+
+@leaf
 def trace_update_decay(w, feat, act, val, pos, count, step, gl, threshold):
     """``w[act, feat] += step * val``; ``val *= gl``; drop entries under ``threshold``; returns the count.
 
@@ -62,14 +76,7 @@ def trace_update_decay(w, feat, act, val, pos, count, step, gl, threshold):
         w[act[i], f] += step * v
         v *= gl
         if v < threshold:
-            pos[f] = -1
-            count -= 1
-            if i != count:
-                g = feat[count]
-                feat[i] = g
-                act[i] = act[count]
-                val[i] = val[count]
-                pos[g] = i
+            count = trace_drop(feat, act, val, pos, count, i)
         else:
             val[i] = v
     return count
@@ -104,14 +111,7 @@ def trace_update_decay2(w, w2, feat, act, val, pos, count, step, step2, gl, thre
         w2[a, f] += step2 * v
         v *= gl
         if v < threshold:
-            pos[f] = -1
-            count -= 1
-            if i != count:
-                g = feat[count]
-                feat[i] = g
-                act[i] = act[count]
-                val[i] = val[count]
-                pos[g] = i
+            count = trace_drop(feat, act, val, pos, count, i)
         else:
             val[i] = v
     return count
