@@ -7,6 +7,7 @@ import torch
 
 from pts_torchrl.config import load_config
 from pts_torchrl.modules import load_source_policy
+from pts_torchrl.trainers.checkpoint import load_checkpoint
 from pts_torchrl.trainers.experiment import Experiment, plan_runs
 from pts_torchrl.trainers.fused_run import FusedRun
 from pts_torchrl.trainers.runs import RunSetup, RunSpec, TorchRun
@@ -52,8 +53,8 @@ def test_source_runs_of_different_lengths_share_their_prefix(tmp_path):
     experiment = Experiment(cfg, tmp_path)
     experiment.write_header()
     experiment.run()
-    short = torch.load(tmp_path / "runs" / "source-5.pt", weights_only=True)
-    long = torch.load(tmp_path / "runs" / "source-12.pt", weights_only=True)
+    short = load_checkpoint(tmp_path / "runs" / "source-5.pt")
+    long = load_checkpoint(tmp_path / "runs" / "source-12.pt")
     assert torch.equal(short["steps"], long["steps"][:, :5])
     policy_5, metadata = load_source_policy(experiment.policy_path(5), expected_env="mountain_car_2d")
     policy_12, _ = load_source_policy(experiment.policy_path(12))
