@@ -9,6 +9,7 @@ from pts_torchrl.config.loader import (
     load_config,
     parse_float,
 )
+from pts_torchrl.config.memory import check_memory, estimate_memory
 from pts_torchrl.config.schema import (
     MAPPING_ENVS,
     METHODS,
@@ -31,5 +32,5 @@ __all__ = [
     "MAPPING_ENVS", "METHODS", "OBSERVATION_DIMS", "ConfigError", "EngineConfig", "EnvConfig",
     "ExperimentConfig", "FeaturesConfig", "LearnerConfig", "MarioLevelConfig", "Method", "PPRConfig",
     "PTSConfig", "ShapingConfig", "TaskConfig", "TransferConfig", "available_profiles",
-    "config_to_dict", "dump_config", "load_config", "parse_float",
+    "check_memory", "config_to_dict", "estimate_memory", "dump_config", "load_config", "parse_float",
 ]

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import math
 import re
 import types
 import typing
@@ -34,6 +35,8 @@ _NUMBER = r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
 _NUMBER_RE = re.compile(rf"^\s*{_NUMBER}\s*$")
 _FRACTION_RE = re.compile(rf"^\s*({_NUMBER})\s*/\s*({_NUMBER})\s*$")
 _DEVICE_RE = re.compile(r"^(cpu|cuda(:\d+)?)$")
+_NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
+_MAX_VALUES = 100_000  # values of a config with every alias expanded (a few hundred in practice)
 
 
 class ConfigError(ValueError):
@@ -60,6 +63,48 @@ def parse_float(value: Any) -> float:
                 raise ValueError(f"zero denominator in {value!r}")
             return float(match.group(1)) / denominator
     raise ValueError(f"expected a number or 'number/number', got {value!r}")
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that refuses a mapping with a key given twice (YAML would keep the last)."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            try:
+                duplicate = key in seen
+            except TypeError:  # an unhashable key: SafeLoader refuses it itself
+                continue
+            if duplicate:
+                raise yaml.constructor.ConstructorError(None, None, f"duplicate key {_short(key)}", key_node.start_mark)
+            seen.add(key)
+        return super().construct_mapping(node, deep)
+
+
+def _safe_load(text: str) -> Any:
+    return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader)
+
+
+def _check_size(path: Path, value: Any) -> None:
+    """Refuse a config that expands (through nested aliases) to more than ``_MAX_VALUES`` values."""
+    stack, count = [value], 0
+    while stack:
+        item = stack.pop()
+        count += 1
+        if count > _MAX_VALUES:
+            raise ConfigError(f"{path}: expands to more than {_MAX_VALUES} values (nested YAML aliases?); "
+                              "write the config out plainly")
+        if isinstance(item, dict):
+            stack.extend(item.keys())
+            stack.extend(item.values())
+        elif isinstance(item, list):
+            stack.extend(item)
 
 
 class _Context:
@@ -132,13 +177,13 @@ def _build(ctx: _Context, tp: Any, value: Any, key: str) -> Any:
             return None
         raise ctx.error(key, f"must be {_describe(tp)}, got null")
     origin = typing.get_origin(tp)
-    wrong = ctx.error(key, f"must be {_describe(tp)}, got {value!r}")
+    wrong = ctx.error(key, f"must be {_describe(tp)}, got {_short(value)}")
     if dataclasses.is_dataclass(tp):
         return _build_dataclass(ctx, tp, value, key)
     if origin is Literal:
         allowed = typing.get_args(tp)
         if value not in allowed or isinstance(value, bool):
-            raise ctx.error(key, f"must be {_describe(tp)}, got {value!r}{_suggest(str(value), allowed)}")
+            raise ctx.error(key, f"must be {_describe(tp)}, got {_short(value)}{_suggest(str(value)[:80], allowed)}")
         return value
     if origin is tuple:
         if not isinstance(value, (list, tuple)):
@@ -165,9 +210,12 @@ def _build(ctx: _Context, tp: Any, value: Any, key: str) -> Any:
         return value
     if tp is float:
         try:
-            return parse_float(value)
+            number = parse_float(value)
         except ValueError:
             raise wrong from None
+        if not math.isfinite(number):
+            raise ctx.error(key, f"must be a finite number, got {number!r}")
+        return number
     if tp is str:
         if not isinstance(value, str):
             raise wrong
@@ -177,11 +225,11 @@ def _build(ctx: _Context, tp: Any, value: Any, key: str) -> Any:
 
 def _build_dataclass(ctx: _Context, cls: type, value: Any, key: str) -> Any:
     if not isinstance(value, Mapping):
-        raise ctx.error(key, f"must be {_describe(cls)}, got {value!r}")
+        raise ctx.error(key, f"must be {_describe(cls)}, got {_short(value)}")
     fields = {f.name: f for f in dataclasses.fields(cls)}
     for name in value:
         if name not in fields:
-            raise ctx.error(_join(key, str(name)),
+            raise ctx.error(_join(key, _short(name) if not isinstance(name, str) else name[:80]),
                             f"unknown key{_suggest(str(name), fields)} (allowed: {', '.join(fields)})")
     hints = _hints(cls)
     kwargs = {}
@@ -230,11 +278,15 @@ def _set_dotted(raw: dict[str, Any], dotted: str, value: Any) -> None:
 
 def _read_yaml(path: Path) -> dict[str, Any]:
     if not path.is_file():
-        raise ConfigError(f"{path}: config file not found")
+        problem = "is a directory" if path.is_dir() else "is not a regular file" if path.exists() else "not found"
+        raise ConfigError(f"{path}: config file {problem}; pass a YAML file such as configs/mountain_car.yaml")
     try:
-        raw = yaml.safe_load(path.read_text())
+        raw = _safe_load(path.read_bytes().decode("utf-8"))
+    except UnicodeDecodeError:
+        raise ConfigError(f"{path}: not a YAML text file (not UTF-8)") from None
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: invalid YAML: {' '.join(str(exc).split())}") from None
+        raise ConfigError(f"{path}: invalid YAML: {' '.join(str(exc).split())[:300]}") from None
+    _check_size(path, raw)
     if not isinstance(raw, dict):
         raise ConfigError(f"{path}: <top level>: must be a mapping of config keys")
     return raw
@@ -259,7 +311,8 @@ def _parse_override(ctx: _Context, text: str) -> tuple[str, Any]:
     if not sep or not dotted:
         raise ConfigError(f"{ctx.path}: override {text!r}: expected 'dotted.key=value'")
     try:
-        value = yaml.safe_load(value_text) if value_text.strip() else None
+        value = _safe_load(value_text) if value_text.strip() else None
+        _check_size(ctx.path, value)
     except yaml.YAMLError:
         raise ConfigError(f"{ctx.path}: {dotted}: cannot parse value {value_text!r} "
                           f"(override {text!r})") from None
@@ -344,8 +397,9 @@ def _validate(ctx: _Context, cfg: ExperimentConfig) -> None:
     if cfg.engine.device != "cpu" and cfg.engine.backend == "fused":
         raise ctx.error("engine.device", f"{cfg.engine.device!r} needs engine.backend: torch (the fused numba "
                                          "backend runs on the CPU)")
-    if not cfg.experiment:
-        raise ctx.error("experiment", "must be a non-empty name")
+    if not _NAME_RE.match(cfg.experiment):
+        raise ctx.error("experiment", "must be a name of letters, digits and _ . + - (it names the results "
+                                      f"directory), got {_short(cfg.experiment)}")
     _validate_task(ctx, cfg.source, "source")
     _validate_task(ctx, cfg.target, "target")
     transfer = cfg.transfer
@@ -355,6 +409,8 @@ def _validate(ctx: _Context, cfg: ExperimentConfig) -> None:
         raise ctx.error("transfer.methods", f"lists a method twice: {list(transfer.methods)}")
     if not transfer.source_episodes:
         raise ctx.error("transfer.source_episodes", "must list at least one episode count")
+    if len(set(transfer.source_episodes)) != len(transfer.source_episodes):
+        raise ctx.error("transfer.source_episodes", f"lists an episode count twice: {list(transfer.source_episodes)}")
     for i, n in enumerate(transfer.source_episodes):
         if not 1 <= n <= cfg.source.episodes:
             raise ctx.error(f"transfer.source_episodes[{i}]",

@@ -1,0 +1,95 @@
+"""A memory estimate of an experiment, checked before anything is allocated or written.
+
+Runs are sequential, so the peak is the largest run: its Q table ``[B, A, F]`` (and Phi's, for
+PTS) and the loaded source table, twice (the checkpoint copies them), the trace buffers
+``[B, L, n_active]`` (``L`` decays until ``(gamma lambda)^L`` falls under the threshold), two draw
+chunks ``[T, B, 2, 6]`` float64 and the ``[B, episodes]`` results; plus, at the end, the
+``episodes.csv`` rows of every run (about 300 bytes each in Python).
+"""
+from __future__ import annotations
+
+import math
+import os
+
+from pts_torchrl.config.loader import ConfigError
+from pts_torchrl.config.schema import ExperimentConfig, FeaturesConfig, LearnerConfig, TaskConfig
+
+__all__ = ["available_memory", "check_memory", "estimate_memory"]
+
+_N_ACTIONS = {"mountain_car_2d": 3, "mountain_car_3d": 5, "cart_pole": 2, "mario": 12}
+_ROW_BYTES = 300
+_TRIAL_BYTES = 4096  # env state, specs, per-trial counters
+
+
+def _features(features: FeaturesConfig, n_dims: int) -> int:
+    if features.kind == "tabular":
+        return features.n_states or 1
+    return features.n_tilings * (features.tiles_per_dim + 1) ** n_dims
+
+
+def _trace_steps(learner: LearnerConfig) -> int:
+    decay = learner.gamma * learner.lmbda
+    if decay <= 0.0 or decay >= 1.0 or learner.trace_threshold >= 1.0:
+        return 10_000 if decay >= 1.0 else 1
+    return min(10_000, 1 + math.ceil(math.log(learner.trace_threshold) / math.log(decay)))
+
+
+def _table(task: TaskConfig, batch: int, itemsize: int) -> tuple[int, str]:
+    n_features = _features(task.features, len(task.features.ranges) or 1)
+    shape = [batch, _N_ACTIONS[task.env.name], n_features]
+    return math.prod(shape) * itemsize, f"{task.env.name} Q table {shape}"
+
+
+def estimate_memory(cfg: ExperimentConfig) -> tuple[int, str]:
+    """Bytes at the peak of the experiment and the largest item, e.g. ``(6.6e12, "mountain_car_3d Q table [...]")``."""
+    batch, itemsize = cfg.trials, 4 if cfg.engine.dtype == "float32" else 8
+    draws = 2 * cfg.engine.chunk_steps * batch * 2 * 6 * 8
+    source, source_name = _table(cfg.source, batch, itemsize)
+    target, target_name = _table(cfg.target, batch, itemsize)
+    transfer = any(m != "base" for m in cfg.transfer.methods)
+    pts = any(m.startswith("pts") for m in cfg.transfer.methods)
+
+    def run(task: TaskConfig, learner: LearnerConfig, tables: int) -> int:
+        traces = batch * _trace_steps(learner) * task.features.n_active * 24
+        return 2 * tables + traces + draws + batch * (task.episodes * 16 + _TRIAL_BYTES)
+
+    peak_source = run(cfg.source, cfg.source.learner, source)
+    peak_target = run(cfg.target, cfg.target.learner, target * (2 if pts else 1) + (source if transfer else 0))
+    rows = batch * (cfg.source.episodes + len(cfg.transfer.source_episodes) * len(cfg.transfer.methods)
+                    * cfg.target.episodes) * _ROW_BYTES
+    largest = max((source, source_name), (target, target_name), (draws, f"draw chunks [{cfg.engine.chunk_steps}, "
+                  f"{batch}, 2, 6]"), (rows, "the episodes.csv rows"))
+    return max(peak_source, peak_target, rows), largest[1]
+
+
+def available_memory() -> int | None:
+    """Bytes of memory available now (``MemAvailable``), or ``None`` where the system does not say."""
+    try:
+        with open("/proc/meminfo") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def _size(n: float) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if n < 1024 or unit == "PiB":
+            return f"{n:.1f} {unit}"
+        n /= 1024
+    return f"{n:.1f} PiB"
+
+
+def check_memory(cfg: ExperimentConfig, available: int | None = None) -> None:
+    """Refuse, with the numbers, a config whose estimate exceeds the available memory."""
+    available = available_memory() if available is None else available
+    need, largest = estimate_memory(cfg)
+    if available is not None and need > available:
+        raise ConfigError(f"{cfg.experiment}: needs about {_size(need)} of memory (largest: {largest}), more than "
+                          f"the {_size(available)} available; lower trials, features.tiles_per_dim, "
+                          "engine.chunk_steps or the episodes")
