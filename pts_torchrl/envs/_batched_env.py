@@ -31,6 +31,28 @@ def check_start(start: str) -> StartMode:
     return start  # type: ignore[return-value]
 
 
+def check_batch_size(batch_size: int | Sequence[int]) -> tuple[int, ...]:
+    """``batch_size`` as a shape, or a ``ValueError`` naming it (every dimension must be >= 1)."""
+    shape = (batch_size,) if isinstance(batch_size, int) else tuple(batch_size)
+    if not all(isinstance(n, int) and not isinstance(n, bool) and n >= 1 for n in shape):
+        raise ValueError(f"batch_size must be a positive int or a shape of positive ints (copies), got {batch_size!r}")
+    return shape
+
+
+def check_actions(action: Tensor, batch_size: torch.Size, n_actions: int, env: str) -> None:
+    """Refuse, naming the problem, an action tensor of the wrong shape, dtype or range (one host sync)."""
+    if action.shape != batch_size:
+        raise ValueError(
+            f"action has shape {tuple(action.shape)} but {env} expects one integer "
+            f"action index per copy, shape {tuple(batch_size)} (not one-hot, no trailing dim)"
+        )
+    if action.dtype != torch.int64:
+        raise TypeError(f"action must be an integer torch.int64 tensor, got {action.dtype} (convert it with .long())")
+    if bool(((action < 0) | (action >= n_actions)).any()):
+        bad = action[(action < 0) | (action >= n_actions)]
+        raise ValueError(f"action out of range: got {bad.unique().tolist()}, {env} takes actions 0..{n_actions - 1}")
+
+
 class BatchedClassicControlEnv(EnvBase):
     """Base class of the batched, torch-native classic-control environments.
 
@@ -68,7 +90,7 @@ class BatchedClassicControlEnv(EnvBase):
             raise ValueError(f"dtype must be a floating dtype (torch.float32 or torch.float64), got {dtype}")
         if max_episode_steps is not None and max_episode_steps < 1:
             raise ValueError(f"max_episode_steps must be a positive int or None, got {max_episode_steps}")
-        batch_size = (batch_size,) if isinstance(batch_size, int) else tuple(batch_size)
+        batch_size = check_batch_size(batch_size)
         super().__init__(device=device, batch_size=torch.Size(batch_size))
         self.params = params
         self.dtype = dtype
@@ -138,25 +160,18 @@ class BatchedClassicControlEnv(EnvBase):
             )
 
     def _check_action(self, action: Tensor) -> None:
-        if action.shape != self.batch_size:
-            raise ValueError(
-                f"action has shape {tuple(action.shape)} but {type(self).__name__} expects one integer "
-                f"action index per copy, shape {tuple(self.batch_size)} (not one-hot, no trailing dim)"
-            )
-        if action.dtype.is_floating_point or action.dtype == torch.bool:
-            raise TypeError(f"action must be an integer tensor (torch.int64), got {action.dtype}")
-        low, high = torch.aminmax(action)
-        if low.item() < 0 or high.item() >= self.n_actions:
-            bad = action[(action < 0) | (action >= self.n_actions)]
-            raise ValueError(
-                f"action out of range: got {bad.unique().tolist()}, "
-                f"{type(self).__name__} takes actions 0..{self.n_actions - 1}"
-            )
+        check_actions(action, self.batch_size, self.n_actions, type(self).__name__)
+
+    def _check_observation(self, observation: Tensor) -> None:
+        if not bool(torch.isfinite(observation).all()):
+            raise ValueError(f"observation holds NaN or inf: {type(self).__name__} steps from finite states "
+                             "(start from env.reset())")
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        action = tensordict.get("action")
+        action, observation = tensordict.get("action"), tensordict.get("observation")
         self._check_action(action)
-        state, reward, terminated = self._physics(tensordict.get("observation"), action)
+        self._check_observation(observation)
+        state, reward, terminated = self._physics(observation, action)
         step_count = tensordict.get("step_count") + 1
         terminated = terminated.unsqueeze(-1)
         if self.max_episode_steps is None:

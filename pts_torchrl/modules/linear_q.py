@@ -1,6 +1,8 @@
 """Linear action-value heads over sparse binary features, one weight table per trial."""
 from __future__ import annotations
 
+import math
+
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
@@ -49,6 +51,12 @@ class LinearQ(TensorDictModuleBase):
         device: torch.device | str | None = None,
     ) -> None:
         super().__init__()
+        sizes = {"batch_size": batch_size, "n_actions": n_actions, "n_features": n_features, "n_active": n_active}
+        for name, size in sizes.items():
+            if isinstance(size, bool) or not isinstance(size, int) or size < 1:
+                raise ValueError(f"LinearQ: {name} must be an int >= 1, got {size!r}")
+        if not math.isfinite(initial_value):
+            raise ValueError(f"LinearQ: initial_value must be finite, got {initial_value!r}")
         self.in_keys = [in_key]
         self.out_keys = [out_key]
         self.n_actions, self.n_features, self.n_active = n_actions, n_features, n_active
@@ -65,26 +73,49 @@ class LinearQ(TensorDictModuleBase):
         q.weight = weight
         return q
 
-    def _check(self, features: torch.Tensor) -> None:
-        if features.ndim != 2 or features.shape[0] != self.weight.shape[0]:
-            raise ValueError(
-                f"LinearQ holds {self.weight.shape[0]} trials; features must be [B={self.weight.shape[0]}, "
-                f"n_active], got {list(features.shape)}"
-            )
+    def _check(self, features: torch.Tensor, action: torch.Tensor | None = None) -> None:
+        """Shapes always; with ``action``, the ranges of both (one host sync), so no index reaches another trial."""
+        batch = self.weight.shape[0]
+        if features.shape != (batch, self.n_active) or features.dtype != torch.int64:
+            raise ValueError(f"LinearQ: features must be int64 [B={batch}, n_active={self.n_active}], got "
+                             f"{features.dtype} {list(features.shape)}")
+        if action is None:
+            return
+        if action.shape != (batch,) or action.dtype != torch.int64:
+            raise ValueError(f"LinearQ: action must be int64 [B={batch}], got {action.dtype} {list(action.shape)}")
+        bad_features = (features < 0) | (features >= self.n_features)
+        bad_action = (action < 0) | (action >= self.n_actions)
+        if bool(bad_features.any() | bad_action.any()):
+            self._range_error(features, action)
+
+    def _range_error(self, features: torch.Tensor, action: torch.Tensor | None = None) -> None:
+        if action is not None and bool(((action < 0) | (action >= self.n_actions)).any()):
+            raise ValueError(f"LinearQ: action must lie in [0, n_actions={self.n_actions}), got "
+                             f"{action.unique().tolist()[:8]}")
+        raise ValueError(f"LinearQ: features must lie in [0, n_features={self.n_features}), got values in "
+                         f"[{int(features.min())}, {int(features.max())}]")
 
     def values(self, features: torch.Tensor) -> torch.Tensor:
         """All action values ``[B, n_actions]`` of active features ``[B, n_active]``."""
         self._check(features)
         index = features[:, None, :].expand(-1, self.n_actions, -1)
-        return torch.gather(self.weight, 2, index).sum(-1)
+        try:
+            return torch.gather(self.weight, 2, index).sum(-1)
+        except RuntimeError:  # gather checks the bounds itself: say which
+            self._range_error(features)
+            raise
 
     def value(self, features: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """``Q(s, a)`` ``[B]`` of features ``[B, n_active]`` and actions ``[B]``."""
-        self._check(features)
         return self.weight.view(-1)[self.flat_index(features, action)].sum(-1)
 
     def flat_index(self, features: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        """Positions ``[B, n_active]`` of the weights of ``(s, a)`` in ``weight.view(-1)``."""
+        """Positions ``[B, n_active]`` of the weights of ``(s, a)`` in ``weight.view(-1)``.
+
+        Raises:
+            ValueError: a shape, dtype, feature or action out of range (it would address another trial).
+        """
+        self._check(features, action)
         trial = torch.arange(features.shape[0], device=features.device)
         return (trial * self.n_actions + action)[:, None] * self.n_features + features
 

@@ -1,6 +1,7 @@
 """Tile coding (Albus 1981; Sutton & Barto 2018, section 9.5.4) as a batched TensorDict module."""
 from __future__ import annotations
 
+import math
 from typing import Literal, Sequence
 
 import torch
@@ -53,7 +54,8 @@ class TileCoder(TensorDictModuleBase):
 
     Each tiling is a regular grid of ``tiles`` intervals per dimension over the dimension's range,
     tiling ``k`` shifted by ``offsets[k]`` tile widths; a shifted tiling needs ``tiles + 1`` intervals
-    per dimension to cover the range. Inputs outside the range are clipped into it.
+    per dimension to cover the range. Inputs outside the range (``+-inf`` too) are clipped into it;
+    a NaN input is refused.
 
     Args:
         n_tilings: number of tilings.
@@ -85,10 +87,13 @@ class TileCoder(TensorDictModuleBase):
         device: torch.device | str | None = None,
     ) -> None:
         super().__init__()
-        if n_tilings < 1 or tiles < 1:
-            raise ValueError(f"n_tilings and tiles must be >= 1, got {n_tilings} and {tiles}")
-        if not all(len(pair) == 2 and float(pair[1]) > float(pair[0]) for pair in ranges) or not ranges:
-            raise ValueError(f"ranges must be (low, high) pairs with high > low, got {ranges}")
+        for name, size in (("n_tilings", n_tilings), ("tiles", tiles)):
+            if isinstance(size, bool) or not isinstance(size, int) or size < 1:
+                raise ValueError(f"TileCoder: {name} must be an int >= 1, got {size!r}")
+        if not ranges or not all(len(pair) == 2 and math.isfinite(float(pair[0])) and math.isfinite(float(pair[1]))
+                                 and math.isfinite(tiles / (float(pair[1]) - float(pair[0])))
+                                 and float(pair[1]) > float(pair[0]) for pair in ranges):
+            raise ValueError(f"TileCoder: ranges must be finite (low, high) pairs with high > low, got {list(ranges)}")
         bounds = torch.tensor([[float(low), float(high)] for low, high in ranges], dtype=torch.float64, device=device)
         self.in_keys = [in_key]
         self.out_keys = [out_key]
@@ -110,6 +115,8 @@ class TileCoder(TensorDictModuleBase):
             raise ValueError(
                 f"TileCoder expects observations of shape [B, {self.n_dims}], got {list(observation.shape)}"
             )
+        if bool(torch.isnan(observation).any()):  # NaN would become index INT64_MIN; +-inf clip into the range
+            raise ValueError(f"TileCoder: observation holds NaN (rows {torch.isnan(observation).any(-1).nonzero().flatten().tolist()[:8]})")
         return tile_indices(observation, self.low, self.high, self.scale, self.offsets, self.tiles, self.strides, self.tiling_base)
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:

@@ -10,6 +10,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from pts_torchrl.envs._batched_env import check_actions, check_batch_size
 from pts_torchrl.envs.mario.level import MarioLevel, generate_level, level_tensors
 from pts_torchrl.envs.mario.params import MarioParams
 from pts_torchrl.envs.mario.physics import (
@@ -99,7 +100,7 @@ class MarioEnv(EnvBase):
         level: MarioLevel | None = None,
         backend: Literal["auto", "torch", "numba"] = "auto",
     ) -> None:
-        size = torch.Size([batch_size] if isinstance(batch_size, int) else batch_size)
+        size = torch.Size(check_batch_size(batch_size))
         if len(size) != 1:
             raise ValueError("MarioEnv holds a 1-D batch of copies")
         super().__init__(device=device, batch_size=size)
@@ -155,6 +156,7 @@ class MarioEnv(EnvBase):
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict["action"]
+        check_actions(action, self.batch_size, N_ACTIONS, type(self).__name__)
         if self.backend == "numba":
             reward, terminated = mario_step_inplace(self.level_tensors, self.state, action, self.params)
         else:
