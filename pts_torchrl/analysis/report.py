@@ -1,7 +1,7 @@
 """The reproduction report ``REPORT.md`` of one results directory (SPEC 4).
 
 :func:`write_report` reads ``config.yaml`` and ``episodes.csv`` (and ``versions.json`` when
-present), writes ``stats.csv`` and one PNG per figure, evaluates every claim of
+present), checks that the file is the finished run of the config, writes ``stats.csv`` and one PNG per figure, evaluates every claim of
 :mod:`pts_torchrl.analysis.claims` whose data the run holds, and writes ``REPORT.md`` with the
 settings, each claim's operationalisation, tests, verdict and embedded figure.
 
@@ -16,6 +16,7 @@ import math
 from pathlib import Path
 
 from pts_torchrl.analysis.claims import CLAIMS, Claim, ClaimContext, ClaimResult
+from pts_torchrl.analysis.completeness import check_complete
 from pts_torchrl.analysis.figures import FAMILIES, family_of, figure_title
 from pts_torchrl.analysis.plots import write_figures
 from pts_torchrl.analysis.results import EpisodeTable, read_episodes
@@ -98,11 +99,17 @@ def write_report(results_dir: str | Path, *, smoothing: int | None = None, alpha
     Args:
         smoothing: moving-average window for the figures (statistics always use raw curves).
         alpha: significance level of every check.
-        allow_incomplete: analyse a run in progress (curves cut to the episodes every trial has).
+        allow_incomplete: analyse a run in progress (curves cut to the episodes every trial has);
+            otherwise ``episodes.csv`` must hold every planned curve complete (:func:`check_complete`).
+
+    Raises:
+        ResultsError: ``episodes.csv`` does not match ``config.yaml``, ``runs.json`` or ``runs/``.
     """
     results_dir = Path(results_dir)
     cfg = load_config(results_dir / "config.yaml")
     table = read_episodes(results_dir / "episodes.csv")
+    if not allow_incomplete:
+        check_complete(table, cfg, results_dir)
     family = family_of(cfg)
     info = FAMILIES[family]
     write_stats(results_dir / "stats.csv", pairwise_stats(table, cfg.experiment, cfg.transfer.methods,
