@@ -4,13 +4,19 @@
     pts-torchrl reproduce {mountain-car,cart-pole,mario,all} [--profile ...] [--out DIR] [--force] [--quiet]
     pts-torchrl resume DIR [--quiet]
     pts-torchrl report DIR
+
+Every error a user can cause (config, files, results, memory) is one line and exit status 2
+(``--debug`` adds the traceback); SIGINT and SIGTERM stop with the ``resume`` command to continue.
+A results directory is locked while a verb uses it; ``--force`` replaces only a results directory
+of this tool, once the new run has saved its first checkpoint (see docs/results.md).
 """
 from __future__ import annotations
 
 import argparse
-import shutil
+import signal
 import sys
 import time
+import traceback
 from pathlib import Path
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
@@ -24,32 +30,28 @@ class UserError(Exception):
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pts-torchrl", description="Policy Transfer using Reward Shaping "
                                      "(Brys et al. 2015): run and reproduce the paper's experiments.")
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--debug", action="store_true", help="show the traceback of an error")
     verbs = parser.add_subparsers(dest="verb", required=True)
-    run = verbs.add_parser("run", help="run one experiment config")
+    run = verbs.add_parser("run", parents=[common], help="run one experiment config")
     run.add_argument("config", help="a YAML file (see configs/ and docs/configs.md)")
-    reproduce = verbs.add_parser("reproduce", help="run a paper experiment family and write its report")
+    reproduce = verbs.add_parser("reproduce", parents=[common], help="run a paper experiment family and write its report")
     reproduce.add_argument("family", choices=[*FAMILY_CONFIGS, "all"])
     for sub in (run, reproduce):
         sub.add_argument("--profile", default=None, help="a profile of the config (quick, the default, or paper)")
         sub.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                          help="override a config value, e.g. --set trials=5 --set target.episodes=50")
         sub.add_argument("--out", default=None, help="results directory (default results/<experiment>-<profile>)")
-        sub.add_argument("--force", action="store_true", help="replace an existing results directory")
+        sub.add_argument("--force", action="store_true", help="replace an existing results directory of this tool "
+                         "(once the new run has saved its first checkpoint)")
         sub.add_argument("--quiet", action="store_true", help="no progress bar")
-    resume = verbs.add_parser("resume", help="finish an interrupted run from its checkpoints")
+    resume = verbs.add_parser("resume", parents=[common], help="finish an interrupted run from its checkpoints")
     resume.add_argument("dir")
     resume.add_argument("--quiet", action="store_true")
-    report = verbs.add_parser("report", help="(re)write stats.csv, the figures and REPORT.md of a results directory")
+    report = verbs.add_parser("report", parents=[common],
+                              help="(re)write stats.csv, the figures and REPORT.md of a results directory")
     report.add_argument("dir")
     return parser
-
-
-def _prepare_out(out: Path, force: bool) -> None:
-    if out.exists() and any(out.iterdir()):
-        if not force:
-            raise UserError(f"{out} already holds results; pass --force to replace them, --out for another "
-                            f"directory, or `pts-torchrl resume {out}` to finish an interrupted run")
-        shutil.rmtree(out)
 
 
 class _Progress:
@@ -75,69 +77,135 @@ class _Progress:
             self.bar.close()
 
 
-def _execute(cfg, out: Path, quiet: bool, fresh: bool) -> Path:
+def _execute(experiment, quiet: bool, fresh: bool) -> Path:
     from pts_torchrl.analysis.report import write_report
-    from pts_torchrl.trainers.experiment import Experiment
 
-    experiment = Experiment(cfg, out)
     if fresh:
         experiment.write_header()
-    progress = _Progress(experiment.total_episodes, experiment.finished_episodes(), quiet, cfg.experiment)
+    progress = _Progress(experiment.total_episodes, experiment.finished_episodes(), quiet, experiment.cfg.experiment)
     experiment.progress = progress
     try:
         experiment.run()
     finally:
         progress.close()
-    return write_report(out)
+    return write_report(experiment.out_dir)
 
 
-def _run_config(path: Path, args) -> Path:
+class _Where:
+    """The results directory being written, for the interruption message."""
+
+    out: Path | None = None
+    fresh = None  # the FreshResults of a new run, until it has swapped its directory in
+
+
+def _run_config(path: Path, args, where: _Where) -> Path:
     from pts_torchrl.config import load_config
+    from pts_torchrl.trainers.experiment import Experiment
+    from pts_torchrl.trainers.results_dir import FreshResults
 
     cfg = load_config(path, args.profile, args.overrides)
     out = Path(args.out) if args.out else Path("results") / f"{cfg.experiment}-{cfg.profile or 'base'}"
-    _prepare_out(out, args.force)
-    report = _execute(cfg, out, args.quiet, fresh=True)
+    experiment = Experiment(cfg, out)  # checks the memory estimate before anything is written
+    where.out = out
+    with FreshResults(out, args.force) as fresh:
+        where.fresh = fresh
+        experiment.out_dir = fresh.path
+        experiment.after_save = lambda: setattr(experiment, "out_dir", fresh.saved())
+        report = _execute(experiment, args.quiet, fresh=True)
+    where.fresh = None
     print(f"{cfg.experiment}: results in {out}, report {report}")
     return out
 
 
+def _resume(out: Path, quiet: bool, where: _Where) -> None:
+    from pts_torchrl.config import config_to_dict, load_config
+    from pts_torchrl.trainers.experiment import Experiment
+    from pts_torchrl.trainers.results_dir import DirectoryLock, read_manifest, verify_config
+
+    read_manifest(out)
+    where.out = out
+    with DirectoryLock(out):
+        cfg = load_config(out / "config.yaml")
+        verify_config(out, config_to_dict(cfg))
+        report = _execute(Experiment(cfg, out), quiet, fresh=False)
+    print(f"resumed {out}, report {report}")
+
+
+def _report(out: Path) -> None:
+    from pts_torchrl.analysis.report import write_report
+    from pts_torchrl.trainers.results_dir import DirectoryLock
+
+    if not (out / "episodes.csv").exists():
+        raise UserError(f"{out} has no episodes.csv; finish the run first (`pts-torchrl resume {out}`)")
+    with DirectoryLock(out):
+        print(f"report {write_report(out)}")
+
+
+def _dispatch(args, where: _Where) -> None:
+    if args.verb == "run":
+        _run_config(Path(args.config), args, where)
+    elif args.verb == "reproduce":
+        families = list(FAMILY_CONFIGS) if args.family == "all" else [args.family]
+        base_out = args.out
+        for family in families:
+            if base_out and len(families) > 1:
+                args.out = str(Path(base_out) / family)
+            _run_config(CONFIG_DIR / FAMILY_CONFIGS[family], args, where)
+    elif args.verb == "resume":
+        _resume(Path(args.dir), args.quiet, where)
+    else:
+        _report(Path(args.dir))
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, handled as SIGINT (Ctrl-C) is."""
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    raise _Terminated()
+
+
+def _interrupted(where: _Where, error: KeyboardInterrupt) -> int:
+    name = "terminated (SIGTERM)" if isinstance(error, _Terminated) else "interrupted"
+    if where.out is None:
+        hint = "nothing was written"
+    elif where.fresh is not None and not where.fresh.swapped:
+        hint = f"stopped before the first checkpoint: {where.out} is as it was; run the command again to start over"
+    else:
+        hint = f"`pts-torchrl resume {where.out}` continues from the last checkpoint"
+    print(f"pts-torchrl: {name}; {hint}", file=sys.stderr)
+    return 143 if isinstance(error, _Terminated) else 130
+
+
+def _user_caused(error: BaseException) -> bool:
+    """Errors of input, files, memory: one line, exit 2 (a ValueError covers the config, results, artifact,
+    checkpoint and UTF-8 errors)."""
+    return (isinstance(error, (UserError, ValueError, OSError, MemoryError))
+            or (isinstance(error, RuntimeError) and "alloc" in str(error).lower()))
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    from pts_torchrl.analysis.results import ResultsError
-    from pts_torchrl.config import ConfigError
-
+    where = _Where()
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
-        if args.verb == "run":
-            _run_config(Path(args.config), args)
-        elif args.verb == "reproduce":
-            families = list(FAMILY_CONFIGS) if args.family == "all" else [args.family]
-            base_out = args.out
-            for family in families:
-                if base_out and len(families) > 1:
-                    args.out = str(Path(base_out) / family)
-                _run_config(CONFIG_DIR / FAMILY_CONFIGS[family], args)
-        elif args.verb == "resume":
-            from pts_torchrl.config import load_config
-
-            out = Path(args.dir)
-            if not (out / "config.yaml").exists():
-                raise UserError(f"{out} is not a results directory (no config.yaml); start it with `pts-torchrl run`")
-            report = _execute(load_config(out / "config.yaml"), out, args.quiet, fresh=False)
-            print(f"resumed {out}, report {report}")
-        else:
-            from pts_torchrl.analysis.report import write_report
-
-            out = Path(args.dir)
-            if not (out / "episodes.csv").exists():
-                raise UserError(f"{out} has no episodes.csv; finish the run first (`pts-torchrl resume {out}`)")
-            print(f"report {write_report(out)}")
-    except (UserError, ConfigError, ResultsError, FileNotFoundError) as error:
-        print(f"pts-torchrl: error: {error}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("pts-torchrl: interrupted; `pts-torchrl resume DIR` continues from the last checkpoint", file=sys.stderr)
-        return 130
+        _dispatch(args, where)
+    except KeyboardInterrupt as error:
+        if args.debug:
+            traceback.print_exc()
+        return _interrupted(where, error)
+    except Exception as error:
+        if args.debug:
+            traceback.print_exc()
+        text = " ".join(f"{error}".split())[:2000] or type(error).__name__
+        if _user_caused(error):
+            print(f"pts-torchrl: error: {text}", file=sys.stderr)
+            return 2
+        print(f"pts-torchrl: internal error ({type(error).__name__}: {text}); `--debug` shows the traceback",
+              file=sys.stderr)
+        return 1
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     return 0
 
 

@@ -21,11 +21,12 @@ import numpy as np
 import torch
 
 from pts_torchrl.analysis.results import curve_rows, write_episodes
-from pts_torchrl.config import ConfigError, ExperimentConfig, dump_config
+from pts_torchrl.config import ConfigError, ExperimentConfig, check_memory, config_to_dict, dump_config
 from pts_torchrl.modules.artifact import load_source_policy, save_source_policy
 from pts_torchrl.trainers.checkpoint import load_checkpoint, save_atomic
 from pts_torchrl.trainers.factories import make_source_policy
 from pts_torchrl.trainers.fused_run import FusedRun
+from pts_torchrl.trainers.results_dir import write_manifest
 from pts_torchrl.trainers.runs import RunSetup, RunSpec, TorchRun
 
 
@@ -76,15 +77,22 @@ class Experiment:
     Args:
         cfg: the resolved config. out_dir: the results directory (created; ``config.yaml`` inside).
         progress: ``progress(run_name, episodes_done_delta, agent_steps_delta)``, called often.
+        after_save: called after every checkpoint or run file is written (``--force`` swaps its
+            directory in then and may set ``out_dir``).
+
+    Raises:
+        ConfigError: no CUDA device for a ``cuda`` config, or the run would not fit in memory.
     """
 
     def __init__(self, cfg: ExperimentConfig, out_dir: str | Path,
-                 progress: Callable[[str, int, int], None] | None = None) -> None:
+                 progress: Callable[[str, int, int], None] | None = None,
+                 after_save: Callable[[], None] | None = None) -> None:
         device = cfg.engine.device
         if device.startswith("cuda") and not torch.cuda.is_available():
             raise ConfigError(f"engine.device is {device!r}, but torch finds no CUDA device on this machine; "
                               "run with --set engine.device=cpu")
-        self.cfg, self.out_dir, self.progress = cfg, Path(out_dir), progress
+        check_memory(cfg)
+        self.cfg, self.out_dir, self.progress, self.after_save = cfg, Path(out_dir), progress, after_save
         self.plan = plan_runs(cfg)
 
     @property
@@ -92,9 +100,10 @@ class Experiment:
         return sum(spec.episodes for spec in self.plan) * self.cfg.trials
 
     def write_header(self) -> None:
-        """``config.yaml``, ``versions.json`` and ``runs.json`` (the seed of every run)."""
+        """``config.yaml``, ``manifest.json`` (its hash), ``versions.json`` and ``runs.json`` (every run's seed)."""
         self.out_dir.mkdir(parents=True, exist_ok=True)
         dump_config(self.cfg, self.out_dir / "config.yaml")
+        write_manifest(self.out_dir, config_to_dict(self.cfg))
         (self.out_dir / "versions.json").write_text(json.dumps(versions(), indent=2) + "\n")
         runs = [{"name": s.name, "phase": s.phase, "source_episodes": s.source_episodes, "method": s.method,
                  "seed": s.seed, "env_seed": s.seed + 1, "episodes": s.episodes} for s in self.plan]
@@ -102,6 +111,9 @@ class Experiment:
 
     def result_path(self, spec: RunSpec) -> Path:
         return self.out_dir / "runs" / f"{spec.name}.pt"
+
+    def checkpoint_path(self, spec: RunSpec) -> Path:
+        return self.out_dir / "checkpoint" / f"{spec.name}.pt"
 
     def policy_path(self, source_episodes: int) -> Path:
         """The transferred policy after ``source_episodes`` source episodes, one greedy Q per trial."""
@@ -130,9 +142,8 @@ class Experiment:
         """Run (or resume from its checkpoint) one run of the plan and write its results."""
         setup = self.setup(spec)
         run = make_run(setup)
-        checkpoint = self.out_dir / "checkpoint" / f"{spec.name}.pt"
-        if checkpoint.exists():
-            run.load_state_dict(load_checkpoint(checkpoint))
+        if self.checkpoint_path(spec).exists():
+            run.load_state_dict(load_checkpoint(self.checkpoint_path(spec)))
         every = self.cfg.checkpoint_every_s
         last_checkpoint, reported = time.monotonic(), run.episodes_done
         while not run.finished:
@@ -142,15 +153,20 @@ class Experiment:
                 self.progress(spec.name, done - reported, agent_steps)
                 reported = done
             if every and not run.finished and time.monotonic() - last_checkpoint >= every:
-                save_atomic(run.state_dict(), checkpoint)
+                self._save(run.state_dict(), self.checkpoint_path(spec))
                 last_checkpoint = time.monotonic()
         steps, returns, weights = run.results()
         if spec.phase == "source" and spec.episodes in self.cfg.transfer.source_episodes:
             policy = make_source_policy(self.cfg.source.features, weights)
             save_source_policy(self.policy_path(spec.episodes), policy, source_env=self.cfg.source.env.name,
                                episodes=spec.episodes, seed=spec.seed, extra={"experiment": self.cfg.experiment})
-        save_atomic({"steps": torch.from_numpy(steps), "returns": torch.from_numpy(returns)}, self.result_path(spec))
-        checkpoint.unlink(missing_ok=True)
+        self._save({"steps": torch.from_numpy(steps), "returns": torch.from_numpy(returns)}, self.result_path(spec))
+        self.checkpoint_path(spec).unlink(missing_ok=True)
+
+    def _save(self, obj: dict, path: Path) -> None:
+        save_atomic(obj, path)
+        if self.after_save is not None:
+            self.after_save()
 
     def write_episodes(self) -> Path:
         """Assemble ``episodes.csv`` from the finished runs, in plan order."""

@@ -1,0 +1,177 @@
+"""A results directory's safety: its manifest, an exclusive lock, and ``--force`` by atomic swap.
+
+``manifest.json`` (written with the header) marks a directory as this tool's results and records the
+SHA-256 of ``config.yaml`` and the config itself, so ``resume`` refuses an edited config and says
+what changed. ``.lock`` is held with ``flock`` by the process writing or reading the directory (its
+pid inside). A ``--force`` run writes to a sibling temporary directory and swaps it in for the old
+results only once it has saved its first checkpoint or run file; only a recognised results
+directory (its manifest, nothing but the files this tool writes) is ever replaced.
+"""
+from __future__ import annotations
+
+import fcntl
+import hashlib
+import json
+import os
+import shutil
+from pathlib import Path
+from typing import Any
+
+MANIFEST = "manifest.json"
+FORMAT = "pts-torchrl.results"
+LOCK = ".lock"
+_OWN = {"config.yaml", "versions.json", "runs.json", MANIFEST, "episodes.csv", "stats.csv", "REPORT.md", LOCK,
+        "runs", "policies", "checkpoint"}
+
+
+class ResultsDirError(ValueError):
+    """A results directory that is in use, not this tool's, or whose config was edited."""
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def write_manifest(out: Path, config: dict[str, Any]) -> None:
+    """Record ``config.yaml``'s hash and content (call after writing ``config.yaml``)."""
+    manifest = {"format": FORMAT, "version": 1, "config_sha256": _sha256(out / "config.yaml"), "config": config}
+    (out / MANIFEST).write_text(json.dumps(manifest, indent=1) + "\n")
+
+
+def read_manifest(out: Path) -> dict[str, Any]:
+    """The manifest of a results directory, or :class:`ResultsDirError` naming what is missing."""
+    if not (out / "config.yaml").is_file():
+        raise ResultsDirError(f"{out} is not a results directory (no config.yaml); start it with `pts-torchrl run`")
+    try:
+        manifest = json.loads((out / MANIFEST).read_text())
+    except (OSError, ValueError):
+        manifest = None
+    if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
+        raise ResultsDirError(f"{out}/{MANIFEST} is missing or damaged (a directory of an older pts-torchrl, or "
+                              f"edited); start a new run with `pts-torchrl run ... --out {out} --force`")
+    return manifest
+
+
+def _flat(value: Any, prefix: str = "") -> dict[str, Any]:
+    if isinstance(value, dict):
+        return {k: v for key, sub in value.items() for k, v in _flat(sub, f"{prefix}{key}.").items()}
+    return {prefix.rstrip("."): value}
+
+
+def verify_config(out: Path, current: dict[str, Any]) -> None:
+    """Refuse a ``config.yaml`` whose values changed since the run started, naming the changed keys."""
+    manifest = read_manifest(out)
+    if _sha256(out / "config.yaml") == manifest["config_sha256"]:
+        return
+    old, new = _flat(manifest["config"]), _flat(current)
+    changed = [f"{k}: {old.get(k)!r} -> {new.get(k)!r}" for k in sorted(old.keys() | new.keys()) if old.get(k) != new.get(k)]
+    if not changed:
+        return  # a comment or layout edit
+    what = "; ".join(changed[:5]) + ("; ..." if len(changed) > 5 else "")
+    raise ResultsDirError(f"{out}/config.yaml was edited after the run started ({what}); resuming would mix two "
+                          f"configs: restore it, or start a new run with `pts-torchrl run CONFIG --out NEW_DIR`")
+
+
+def _entries(path: Path) -> list[str]:
+    return sorted(p.name for p in path.iterdir() if p.name != LOCK) if path.is_dir() else []
+
+
+def is_results_dir(path: Path) -> bool:
+    """Whether ``path`` holds a manifest and only the files this tool writes (so ``--force`` may replace it)."""
+    try:
+        read_manifest(path)
+    except ResultsDirError:
+        return False
+    return all(name in _OWN or name.endswith(".png") for name in _entries(path))
+
+
+class DirectoryLock:
+    """An exclusive ``flock`` on ``DIR/.lock`` holding this pid; refused, naming the holder, when taken."""
+
+    def __init__(self, path: Path) -> None:
+        path.mkdir(parents=True, exist_ok=True)
+        self.file = path / LOCK
+        self.fd = os.open(self.file, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.read(self.fd, 32).decode(errors="replace").strip() or "unknown"
+            os.close(self.fd)
+            raise ResultsDirError(f"{path} is in use by pts-torchrl process {holder} (lock {self.file}); wait for it "
+                                  "to finish or stop it, or choose another --out") from None
+        os.ftruncate(self.fd, 0)
+        os.write(self.fd, f"{os.getpid()}\n".encode())
+
+    def release(self) -> None:
+        if self.fd is not None:
+            os.close(self.fd)  # closing drops the flock
+            self.fd = None
+
+    def __enter__(self) -> DirectoryLock:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.release()
+
+
+class FreshResults:
+    """The directory a new run writes to, locked: ``out`` itself, or with ``force`` a swapped-in sibling.
+
+    Use as a context manager; call :meth:`saved` after every checkpoint or run file: the first call
+    swaps the new directory in for the old results and returns ``out``. Leaving before that removes
+    the new directory and leaves the old results as they were.
+    """
+
+    def __init__(self, out: Path, force: bool) -> None:
+        self.out, self.force, self.locks = out, force, []
+        self.path: Path = out
+
+    def __enter__(self) -> FreshResults:
+        self._check_replaceable()
+        self.locks.append(DirectoryLock(self.out))
+        try:
+            if _entries(self.out):
+                self._check_replaceable()  # written by another process between the check and the lock
+                self.path = self.out.parent / f".{self.out.name}.new-{os.getpid()}"
+                shutil.rmtree(self.path, ignore_errors=True)
+                self.locks.append(DirectoryLock(self.path))
+        except BaseException:
+            self.release()
+            raise
+        return self
+
+    def _check_replaceable(self) -> None:
+        out = self.out
+        if not _entries(out):
+            return
+        if not self.force:
+            raise ResultsDirError(f"{out} already holds results; pass --force to replace them, --out for another "
+                                  f"directory, or `pts-torchrl resume {out}` to finish an interrupted run")
+        if not is_results_dir(out):
+            raise ResultsDirError(f"{out} is not a pts-torchrl results directory (no {MANIFEST}, or files this "
+                                  "tool does not write); --force replaces only results directories: choose another "
+                                  "--out or empty it yourself")
+
+    @property
+    def swapped(self) -> bool:
+        return self.path == self.out
+
+    def saved(self) -> Path:
+        """Swap the new results in (the first time) and return where they now are."""
+        if not self.swapped:
+            trash = self.out.parent / f".{self.out.name}.old-{os.getpid()}"
+            os.rename(self.out, trash)
+            os.rename(self.path, self.out)
+            self.path = self.out
+            shutil.rmtree(trash, ignore_errors=True)
+        return self.path
+
+    def release(self) -> None:
+        for lock in self.locks:
+            lock.release()
+        self.locks = []
+
+    def __exit__(self, *exc_info: object) -> None:
+        if not self.swapped:
+            shutil.rmtree(self.path, ignore_errors=True)
+        self.release()
