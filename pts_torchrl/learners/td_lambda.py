@@ -64,8 +64,9 @@ class TDLambda(nn.Module):
         """
         if active is None:
             active = torch.ones_like(done)
-        self.traces.visit(features, self.q.flat_index(features, action), active)
-        q_sa = self.q.value(features, action).to(torch.float64)
+        index = self.q.flat_index(features, action)  # checked once: no index reaches another trial
+        self.traces.visit(features, index, active)
+        q_sa = self.q.weight.view(-1)[index].sum(-1).to(torch.float64)
         discount = self.gamma * (~terminated).to(torch.float64)
         reward = reward.to(torch.float64)
         next_action_value = next_action_value.to(torch.float64)

@@ -74,7 +74,7 @@ class LinearQ(TensorDictModuleBase):
         return q
 
     def _check(self, features: torch.Tensor, action: torch.Tensor | None = None) -> None:
-        """Shapes always; with ``action``, the ranges of both (one host sync), so no index reaches another trial."""
+        """Shapes always; with ``action``, the ranges of both (two reductions), so no index reaches another trial."""
         batch = self.weight.shape[0]
         if features.shape != (batch, self.n_active) or features.dtype != torch.int64:
             raise ValueError(f"LinearQ: features must be int64 [B={batch}, n_active={self.n_active}], got "
@@ -83,9 +83,9 @@ class LinearQ(TensorDictModuleBase):
             return
         if action.shape != (batch,) or action.dtype != torch.int64:
             raise ValueError(f"LinearQ: action must be int64 [B={batch}], got {action.dtype} {list(action.shape)}")
-        bad_features = (features < 0) | (features >= self.n_features)
-        bad_action = (action < 0) | (action >= self.n_actions)
-        if bool(bad_features.any() | bad_action.any()):
+        low, high = torch.aminmax(features)
+        action_low, action_high = torch.aminmax(action)
+        if low.item() < 0 or high.item() >= self.n_features or action_low.item() < 0 or action_high.item() >= self.n_actions:
             self._range_error(features, action)
 
     def _range_error(self, features: torch.Tensor, action: torch.Tensor | None = None) -> None:

@@ -115,7 +115,8 @@ class TileCoder(TensorDictModuleBase):
             raise ValueError(
                 f"TileCoder expects observations of shape [B, {self.n_dims}], got {list(observation.shape)}"
             )
-        if bool(torch.isnan(observation).any()):  # NaN would become index INT64_MIN; +-inf clip into the range
+        # NaN would become index INT64_MIN (+-inf clip into the range); one reduction, exact check only if NaN
+        if math.isnan(observation.sum().item()) and bool(torch.isnan(observation).any()):
             raise ValueError(f"TileCoder: observation holds NaN (rows {torch.isnan(observation).any(-1).nonzero().flatten().tolist()[:8]})")
         return tile_indices(observation, self.low, self.high, self.scale, self.offsets, self.tiles, self.strides, self.tiling_base)
 
