@@ -27,6 +27,7 @@ from typing import Any, Literal
 import yaml
 
 from pts_torchrl.config.schema import MAPPING_ENVS, OBSERVATION_DIMS, ExperimentConfig, TaskConfig
+from pts_torchrl.config.yaml_io import ConfigError, check_size, read_yaml, safe_load, short_repr
 
 __all__ = ["ConfigError", "available_profiles", "config_to_dict", "dump_config", "load_config",
            "parse_float"]
@@ -36,11 +37,6 @@ _NUMBER_RE = re.compile(rf"^\s*{_NUMBER}\s*$")
 _FRACTION_RE = re.compile(rf"^\s*({_NUMBER})\s*/\s*({_NUMBER})\s*$")
 _DEVICE_RE = re.compile(r"^(cpu|cuda(:\d+)?)$")
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
-_MAX_VALUES = 100_000  # values of a config with every alias expanded (a few hundred in practice)
-
-
-class ConfigError(ValueError):
-    """An experiment config is missing, malformed, or holds a value that is not allowed."""
 
 
 def parse_float(value: Any) -> float:
@@ -63,48 +59,6 @@ def parse_float(value: Any) -> float:
                 raise ValueError(f"zero denominator in {value!r}")
             return float(match.group(1)) / denominator
     raise ValueError(f"expected a number or 'number/number', got {value!r}")
-
-
-def _short(value: Any) -> str:
-    text = repr(value)
-    return text if len(text) <= 80 else text[:77] + "..."
-
-
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` that refuses a mapping with a key given twice (YAML would keep the last)."""
-
-    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
-        seen = set()
-        for key_node, _ in node.value:
-            key = self.construct_object(key_node, deep=deep)
-            try:
-                duplicate = key in seen
-            except TypeError:  # an unhashable key: SafeLoader refuses it itself
-                continue
-            if duplicate:
-                raise yaml.constructor.ConstructorError(None, None, f"duplicate key {_short(key)}", key_node.start_mark)
-            seen.add(key)
-        return super().construct_mapping(node, deep)
-
-
-def _safe_load(text: str) -> Any:
-    return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader)
-
-
-def _check_size(path: Path, value: Any) -> None:
-    """Refuse a config that expands (through nested aliases) to more than ``_MAX_VALUES`` values."""
-    stack, count = [value], 0
-    while stack:
-        item = stack.pop()
-        count += 1
-        if count > _MAX_VALUES:
-            raise ConfigError(f"{path}: expands to more than {_MAX_VALUES} values (nested YAML aliases?); "
-                              "write the config out plainly")
-        if isinstance(item, dict):
-            stack.extend(item.keys())
-            stack.extend(item.values())
-        elif isinstance(item, list):
-            stack.extend(item)
 
 
 class _Context:
@@ -177,13 +131,13 @@ def _build(ctx: _Context, tp: Any, value: Any, key: str) -> Any:
             return None
         raise ctx.error(key, f"must be {_describe(tp)}, got null")
     origin = typing.get_origin(tp)
-    wrong = ctx.error(key, f"must be {_describe(tp)}, got {_short(value)}")
+    wrong = ctx.error(key, f"must be {_describe(tp)}, got {short_repr(value)}")
     if dataclasses.is_dataclass(tp):
         return _build_dataclass(ctx, tp, value, key)
     if origin is Literal:
         allowed = typing.get_args(tp)
         if value not in allowed or isinstance(value, bool):
-            raise ctx.error(key, f"must be {_describe(tp)}, got {_short(value)}{_suggest(str(value)[:80], allowed)}")
+            raise ctx.error(key, f"must be {_describe(tp)}, got {short_repr(value)}{_suggest(str(value)[:80], allowed)}")
         return value
     if origin is tuple:
         if not isinstance(value, (list, tuple)):
@@ -225,11 +179,11 @@ def _build(ctx: _Context, tp: Any, value: Any, key: str) -> Any:
 
 def _build_dataclass(ctx: _Context, cls: type, value: Any, key: str) -> Any:
     if not isinstance(value, Mapping):
-        raise ctx.error(key, f"must be {_describe(cls)}, got {_short(value)}")
+        raise ctx.error(key, f"must be {_describe(cls)}, got {short_repr(value)}")
     fields = {f.name: f for f in dataclasses.fields(cls)}
     for name in value:
         if name not in fields:
-            raise ctx.error(_join(key, _short(name) if not isinstance(name, str) else name[:80]),
+            raise ctx.error(_join(key, short_repr(name) if not isinstance(name, str) else name[:80]),
                             f"unknown key{_suggest(str(name), fields)} (allowed: {', '.join(fields)})")
     hints = _hints(cls)
     kwargs = {}
@@ -276,22 +230,6 @@ def _set_dotted(raw: dict[str, Any], dotted: str, value: Any) -> None:
     node[parts[-1]] = value
 
 
-def _read_yaml(path: Path) -> dict[str, Any]:
-    if not path.is_file():
-        problem = "is a directory" if path.is_dir() else "is not a regular file" if path.exists() else "not found"
-        raise ConfigError(f"{path}: config file {problem}; pass a YAML file such as configs/mountain_car.yaml")
-    try:
-        raw = _safe_load(path.read_bytes().decode("utf-8"))
-    except UnicodeDecodeError:
-        raise ConfigError(f"{path}: not a YAML text file (not UTF-8)") from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: invalid YAML: {' '.join(str(exc).split())[:300]}") from None
-    _check_size(path, raw)
-    if not isinstance(raw, dict):
-        raise ConfigError(f"{path}: <top level>: must be a mapping of config keys")
-    return raw
-
-
 def _profiles(ctx: _Context, raw: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     profiles = raw.get("profiles", {})
     if not isinstance(profiles, Mapping) or not all(isinstance(p, Mapping) for p in profiles.values()):
@@ -302,7 +240,7 @@ def _profiles(ctx: _Context, raw: Mapping[str, Any]) -> dict[str, dict[str, Any]
 def available_profiles(path: str | Path) -> tuple[str, ...]:
     """The profile names a config file defines, in file order."""
     path = Path(path)
-    return tuple(_profiles(_Context(path), _read_yaml(path)))
+    return tuple(_profiles(_Context(path), read_yaml(path)))
 
 
 def _parse_override(ctx: _Context, text: str) -> tuple[str, Any]:
@@ -311,8 +249,8 @@ def _parse_override(ctx: _Context, text: str) -> tuple[str, Any]:
     if not sep or not dotted:
         raise ConfigError(f"{ctx.path}: override {text!r}: expected 'dotted.key=value'")
     try:
-        value = _safe_load(value_text) if value_text.strip() else None
-        _check_size(ctx.path, value)
+        value = safe_load(value_text) if value_text.strip() else None
+        check_size(ctx.path, value)
     except yaml.YAMLError:
         raise ConfigError(f"{ctx.path}: {dotted}: cannot parse value {value_text!r} "
                           f"(override {text!r})") from None
@@ -335,7 +273,7 @@ def load_config(path: str | Path, profile: str | None = None,
     """
     path = Path(path)
     ctx = _Context(path)
-    raw = _read_yaml(path)
+    raw = read_yaml(path)
     profiles = _profiles(ctx, raw)
     raw.pop("profiles", None)
     recorded = raw.get("profile")
@@ -399,7 +337,7 @@ def _validate(ctx: _Context, cfg: ExperimentConfig) -> None:
                                          "backend runs on the CPU)")
     if not _NAME_RE.match(cfg.experiment):
         raise ctx.error("experiment", "must be a name of letters, digits and _ . + - (it names the results "
-                                      f"directory), got {_short(cfg.experiment)}")
+                                      f"directory), got {short_repr(cfg.experiment)}")
     _validate_task(ctx, cfg.source, "source")
     _validate_task(ctx, cfg.target, "target")
     transfer = cfg.transfer

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 import os
 
-from pts_torchrl.config.loader import ConfigError
+from pts_torchrl.config.yaml_io import ConfigError
 from pts_torchrl.config.schema import ExperimentConfig, FeaturesConfig, LearnerConfig, TaskConfig
 
 __all__ = ["available_memory", "check_memory", "estimate_memory"]
