@@ -37,6 +37,7 @@ from pts_torchrl.kernels.mappings import Mapping, identity_mapping
 from pts_torchrl.kernels.physics import CART_POLE, EPISODE_CAP, MC2D, MC3D, N_ACTIONS, STATE_DIM, env_params
 from pts_torchrl.kernels.tiles import TileParams, make_tiles
 from pts_torchrl.kernels.traces import trace_capacity
+from pts_torchrl.kernels.value_checks import check_state_values
 
 EnvName = Literal["mc2d", "mc3d", "cart_pole"]
 Algorithm = Literal["q_lambda", "sarsa_lambda"]
@@ -208,6 +209,7 @@ class FusedAgent:
         self._check(st)
         b = self.batch
         draws = _as_draws(draws, (draws.shape[0], b, 2, N_DRAWS))
+        check_state_values(st, self.n_actions, draws.shape[0], self.capacity, self.own_phi_traces)
         shape = (b, max_episodes)
         if steps_out.shape != shape or steps_out.dtype != np.int32:
             raise ValueError(f"steps_out must be int32 {shape}")
