@@ -35,8 +35,8 @@ def _check_runs(results_dir: Path, cfg: ExperimentConfig) -> None:
         raise ResultsError(f"{path}: damaged ({type(error).__name__}: {error})") from None
     expected = expected_curves(cfg)
     for key, episodes in expected.items():
-        run = runs.get(key if key[0] == "target" else ("source", 0, "base"))
-        if run is None or (key[0] == "target" and run["episodes"] != episodes):
+        run = runs.get(key)  # the source key holds the longest source run (plan order)
+        if run is None or run["episodes"] != episodes:
             raise ResultsError(f"{path} does not plan the run {key} of config.yaml: the two files are of different runs")
     if (results_dir / "runs").is_dir():
         missing = [r["name"] for r in runs.values() if not (results_dir / "runs" / f"{r['name']}.pt").is_file()]

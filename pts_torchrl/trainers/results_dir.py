@@ -14,6 +14,7 @@ import hashlib
 import json
 import os
 import shutil
+import signal
 from pathlib import Path
 from typing import Any
 
@@ -160,9 +161,18 @@ class FreshResults:
         """Swap the new results in (the first time) and return where they now are."""
         if not self.swapped:
             trash = self.out.parent / f".{self.out.name}.old-{os.getpid()}"
-            os.rename(self.out, trash)
-            os.rename(self.path, self.out)
-            self.path = self.out
+            stops = {signal.SIGINT, signal.SIGTERM}
+            signal.pthread_sigmask(signal.SIG_BLOCK, stops)  # no Ctrl-C between the two renames
+            try:
+                os.rename(self.out, trash)
+                try:
+                    os.rename(self.path, self.out)
+                except OSError:
+                    os.rename(trash, self.out)  # the old results back in place
+                    raise
+                self.path = self.out
+            finally:
+                signal.pthread_sigmask(signal.SIG_UNBLOCK, stops)
             shutil.rmtree(trash, ignore_errors=True)
         return self.path
 
