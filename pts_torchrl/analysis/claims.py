@@ -4,8 +4,12 @@ Each claim is a conjunction of *checks*. A check is a Student's t-test (two-side
 variance, at ``alpha`` = 0.05) between per-trial window values, or a stated threshold on a
 descriptive number. "Better" is oriented per family: fewer steps (Mountain Car), more steps
 balanced (Cart Pole), more points (Mario). A check passes when the test is significant *in the
-stated direction*; a "no difference" check passes when p >= alpha. A claim holds when all of its
-checks pass, fails when one fails, and is *not evaluable* (``None``) when a check needs more
+stated direction*. A sameness check ("no jumpstart", "starts like", "no differences") is an
+equivalence test, never a non-significant difference (which flips with the number of trials): two
+one-sided Welch t-tests (TOST) that the means differ by less than ``margin`` (5%) of the base
+learner's mean in the same window, passing when p < alpha, with the plain Student's t p kept beside
+it; claim 6's "matches" is the one-sided half (PTS not worse by the margin). A claim holds when all
+of its checks pass, fails when one fails, and is *not evaluable* (``None``) when a check needs more
 episodes than the run has. Windows of per-trial means:
 
 - ``first w``: episodes 1..w with w = 10 (jumpstart); ``area``: all episodes; ``last 10%``.
@@ -31,7 +35,8 @@ import numpy as np
 
 from pts_torchrl.analysis.figures import Family
 from pts_torchrl.analysis.results import Phase
-from pts_torchrl.analysis.stats import TTest, episode_mean, one_sample_t, student_t, window_values
+from pts_torchrl.analysis.stats import EQUIVALENCE_MARGIN, TTest, episode_mean, non_inferiority, one_sample_t, \
+    student_t, tost, window_values
 
 __all__ = ["CLAIMS", "Check", "Claim", "ClaimContext", "ClaimResult"]
 
@@ -47,22 +52,28 @@ class ClaimContext:
         higher_is_better: direction of the metric (False for Mountain Car steps).
         alpha: significance level.
         episode_cap: the phase's ``max_episode_steps`` (claim 4: the optimum is the cap).
+        margin: a sameness check's margin, as a fraction of base's mean in the same window.
     """
 
     higher_is_better: bool
     alpha: float = 0.05
     episode_cap: int | None = None
+    margin: float = EQUIVALENCE_MARGIN
 
 
 @dataclass(frozen=True)
 class Check:
-    """One verified statement: its test, statistic, p-value (NaN if no test) and verdict."""
+    """One verified statement: its test, statistic, p-value (NaN if no test) and verdict.
+
+    ``plain_p`` is a sameness check's plain Student's t p, kept beside its equivalence p (else NaN).
+    """
 
     statement: str
     test: str
     statistic: float
     p: float
     passed: bool | None
+    plain_p: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -108,18 +119,17 @@ def _better(ctx: ClaimContext, what: str, a: np.ndarray, b: np.ndarray, name_a: 
     return Check(f"{what}: {name_a} better than {name_b}", _t_text(r), r.t, r.p, bool(r.p < ctx.alpha and better))
 
 
-def _not_different(ctx: ClaimContext, what: str, a: np.ndarray, b: np.ndarray, name_a: str,
-                   name_b: str) -> Check:
-    r = student_t(a, b)
-    return Check(f"{what}: {name_a} not significantly different from {name_b}", _t_text(r), r.t, r.p,
-                 bool(not r.p < ctx.alpha))
+def _margin(ctx: ClaimContext, base: np.ndarray) -> float:
+    return ctx.margin * abs(float(np.mean(base)))
 
 
-def _not_better(ctx: ClaimContext, what: str, a: np.ndarray, b: np.ndarray, name_a: str, name_b: str) -> Check:
-    r = student_t(a, b)
-    better = float(_score(np.array([r.mean_a - r.mean_b]), ctx)[0]) > 0
-    return Check(f"{what}: {name_a} not significantly better than {name_b}", _t_text(r), r.t, r.p,
-                 bool(not (r.p < ctx.alpha and better)))
+def _equivalent(ctx: ClaimContext, what: str, a: np.ndarray, b: np.ndarray, base: np.ndarray, name_a: str,
+                name_b: str) -> Check:
+    """``a`` equivalent to ``b``: TOST (Welch) within ``ctx.margin`` of base's mean; plain t beside it."""
+    e, r = tost(a, b, _margin(ctx, base)), student_t(a, b)
+    statement = f"{what}: {name_a} equivalent to {name_b} (margin {ctx.margin:.3g} x base's mean = {e.margin:.4g})"
+    test = f"TOST, Welch (df {e.df:.1f}): mean {e.mean_a:.4g} vs {e.mean_b:.4g}"
+    return Check(statement, test, e.t, e.p, bool(e.p < ctx.alpha), r.p)
 
 
 def _w(curves: Curves, method: str, window: str) -> np.ndarray:
@@ -170,8 +180,9 @@ def _claim3(curves: Curves, ctx: ClaimContext) -> ClaimResult:
     checks.append(_better(ctx, f"PPR then improves: last 10% vs {block}", _w(curves, "ppr", "last10pct"),
                           worst, "last 10%", "worst"))
     checks.append(_better(ctx, "area", _w(curves, "pts", "area"), _w(curves, "base", "area"), "PTS", "base"))
-    checks.append(_not_better(ctx, "first 10 (no jumpstart)", first["pts"], first["base"], "PTS", "base"))
-    checks.append(_not_different(ctx, "first 10", first["pts+ppr"], first["ppr"], "PTS+PPR", "PPR"))
+    checks.append(_equivalent(ctx, "first 10 (no jumpstart)", first["pts"], first["base"], first["base"], "PTS",
+                              "base"))
+    checks.append(_equivalent(ctx, "first 10", first["pts+ppr"], first["ppr"], first["base"], "PTS+PPR", "PPR"))
     drops = {m: _score(first[m] - _worst_block(curves[m], ctx)[1], ctx) for m in ("ppr", "pts+ppr")}
     r = student_t(drops["pts+ppr"], drops["ppr"])
     checks.append(Check("drop from first 10 to own worst 10-episode block: PTS+PPR smaller than PPR",
@@ -201,16 +212,18 @@ def _claim5(curves: Curves, ctx: ClaimContext) -> ClaimResult:
 
 
 def _catch_up_episode(curves: Curves, ctx: ClaimContext, block: int = 50) -> int | None:
-    """First episode of the earliest 50-episode block from which PTS is never significantly worse
-    than PPR or PTS+PPR in any later block (None if even the last block fails)."""
+    """First episode of the earliest 50-episode block from which PTS matches PPR and PTS+PPR in every
+    later block: not worse than either by ``ctx.margin`` of base's block mean (one-sided Welch t,
+    :func:`non_inferiority`, p < alpha). None if even the last block fails."""
     n_blocks = curves["pts"].shape[1] // block
     start = None
     for i in reversed(range(n_blocks)):
         span = (i * block + 1, (i + 1) * block)
-        pts = episode_mean(curves["pts"], *span)
-        worse = any(_better(ctx, "", episode_mean(curves[m], *span), pts, m, "pts").passed
-                    for m in ("ppr", "pts+ppr"))
-        if worse:
+        pts = _score(episode_mean(curves["pts"], *span), ctx)
+        margin = _margin(ctx, episode_mean(curves["base"], *span))
+        matched = all(non_inferiority(pts, _score(episode_mean(curves[m], *span), ctx), margin).p < ctx.alpha
+                      for m in ("ppr", "pts+ppr"))
+        if not matched:
             break
         start = span[0]
     return start
@@ -229,8 +242,9 @@ def _claim6(curves: Curves, ctx: ClaimContext) -> ClaimResult:
         passed = None
     else:
         passed = k is not None and k <= 800
-    checks.append(Check("PTS first matches PPR and PTS+PPR (no later 50-episode block significantly worse) "
-                        "between episodes 400 and 800", "episode of catch-up (Student's t per block)",
+    checks.append(Check(f"PTS first matches PPR and PTS+PPR (in every later 50-episode block not worse than either "
+                        f"by {ctx.margin:.3g} x base's block mean) between episodes 400 and 800",
+                        "episode of catch-up (one-sided Welch t per block)",
                         math.nan if k is None else float(k), math.nan, passed))
     scores = {m: float(_score(area[m], ctx).mean()) for m in area}
     best = max(scores, key=scores.get)
@@ -244,7 +258,7 @@ def _claim8(curves: Curves, ctx: ClaimContext) -> ClaimResult:
     area = {m: _w(curves, m, "area") for m in curves}
     transfer = ("ppr", "pts", "pts+ppr")
     checks = [_better(ctx, "area", area[m], area["base"], _NAMES[m], "base") for m in transfer]
-    checks += [_not_different(ctx, "area", area[a], area[b], _NAMES[a], _NAMES[b])
+    checks += [_equivalent(ctx, "area", area[a], area[b], area["base"], _NAMES[a], _NAMES[b])
                for a, b in itertools.combinations(transfer, 2)]
     return _verdict(checks)
 
@@ -272,8 +286,9 @@ CLAIMS: dict[int, Claim] = {c.number: c for c in (
           "consistently better than base without a jumpstart; PTS+PPR starts like PPR and drops less.",
           "PPR first 10 episodes better than base; PPR's first 10 better than its worst later 10-episode block "
           "(chosen on the trial mean), and its last 10% better than that block; PTS area better than base and "
-          "PTS first 10 not significantly better than base; PTS+PPR first 10 not different from PPR; the "
-          "per-trial drop (first 10 minus own worst block) significantly smaller for PTS+PPR than for PPR",
+          "PTS first 10 equivalent to base's (TOST, Welch, margin 5% by default of base's first-10 mean); "
+          "PTS+PPR first 10 equivalent to PPR's (same test and margin); the per-trial drop (first 10 minus own "
+          "worst block) significantly smaller for PTS+PPR than for PPR",
           _claim3),
     Claim(4, "cart_pole", "source", 0, ("base",),
           "Base Q(lambda) on standard Cart Pole has not converged within 100 episodes.",
@@ -286,16 +301,17 @@ CLAIMS: dict[int, Claim] = {c.number: c for c in (
           "Heavy CP after 100 source episodes: PPR is best early; PTS matches PPR and PTS+PPR only after about "
           "600 episodes; PTS+PPR is the best overall.",
           "PPR first 10 better than base and than PTS; over 50-episode blocks, the block from which PTS is "
-          "never significantly worse than PPR or PTS+PPR starts between episodes 400 and 800 (needs >= 800 "
-          "episodes); PTS+PPR has the best mean area and is significantly better than base", _claim6),
+          "in every later block not worse than PPR or PTS+PPR by the margin (5% by default) of base's block mean "
+          "(one-sided Welch t) starts between episodes 400 and 800 (needs >= 800 episodes); PTS+PPR has the best "
+          "mean area and is significantly better than base", _claim6),
     Claim(7, "mario", "source", 0, ("base",),
           "Base Q(lambda) on Mario without enemies converges after about 50 episodes.", _CONVERGED,
           _converged_by_half),
     Claim(8, "mario", "target", 10, _ALL,
           "Mario after 10 source episodes: PPR, PTS and PTS+PPR all beat base, without significant "
           "differences among them.",
-          "area (mean points over all episodes) of PPR, PTS and PTS+PPR each significantly above base; no "
-          "pair among the three significantly different", _claim8),
+          "area (mean points over all episodes) of PPR, PTS and PTS+PPR each significantly above base; every "
+          "pair among the three equivalent (TOST, Welch, margin: 5% by default of base's area)", _claim8),
     Claim(9, "mario", "target", 100, _ALL,
           "Mario after 100 source episodes: PPR has a much larger jumpstart; PTS catches up and converges to "
           "significantly better policies than base, PPR and PTS+PPR.",

@@ -19,7 +19,7 @@ from pts_torchrl.analysis.claims import CLAIMS, Claim, ClaimContext, ClaimResult
 from pts_torchrl.analysis.figures import FAMILIES, family_of, figure_title
 from pts_torchrl.analysis.plots import write_figures
 from pts_torchrl.analysis.results import EpisodeTable, read_episodes
-from pts_torchrl.analysis.stats import pairwise_stats, write_stats
+from pts_torchrl.analysis.stats import EQUIVALENCE_MARGIN, pairwise_stats, write_stats
 from pts_torchrl.config import ExperimentConfig, load_config
 
 __all__ = ["evaluate_claim", "write_report"]
@@ -32,7 +32,7 @@ def _fmt(x: float) -> str:
 
 
 def evaluate_claim(claim: Claim, table: EpisodeTable, cfg: ExperimentConfig, *, alpha: float = 0.05,
-                   allow_incomplete: bool = False) -> ClaimResult | str:
+                   margin: float = EQUIVALENCE_MARGIN, allow_incomplete: bool = False) -> ClaimResult | str:
     """The claim's result on this run, or why it was not run (a string)."""
     family = family_of(cfg)
     if claim.family != family:
@@ -49,7 +49,7 @@ def evaluate_claim(claim: Claim, table: EpisodeTable, cfg: ExperimentConfig, *, 
     curves = {m: table.curves(claim.phase, m, claim.source_episodes, info.metric, experiment=cfg.experiment,
                               allow_incomplete=allow_incomplete) for m in claim.methods}
     task = cfg.source if claim.phase == "source" else cfg.target
-    ctx = ClaimContext(info.higher_is_better, alpha, task.env.max_episode_steps)
+    ctx = ClaimContext(info.higher_is_better, alpha, task.env.max_episode_steps, margin)
     return claim.check(curves, ctx)
 
 
@@ -81,10 +81,11 @@ def _claim_section(claim: Claim, outcome: ClaimResult | str, figures: dict[tuple
         return lines + [f"**Verdict: {outcome}.**", ""]
     lines += [f"**Verdict: {_VERDICT[outcome.holds]}** (p = 0.05).", "",
               f"Operationalisation: {claim.operationalisation}.", "",
-              "| check | test | statistic | p | passed |", "|---|---|---|---|---|"]
+              "| check | test | statistic | p | plain Student's t p | passed |", "|---|---|---|---|---|---|"]
     for c in outcome.checks:
         passed = {True: "yes", False: "no", None: "not evaluable"}[c.passed]
-        lines.append(f"| {c.statement} | {c.test} | {_fmt(c.statistic)} | {_fmt(c.p)} | {passed} |")
+        lines.append(f"| {c.statement} | {c.test} | {_fmt(c.statistic)} | {_fmt(c.p)} | {_fmt(c.plain_p)} "
+                     f"| {passed} |")
     figure = figures.get((claim.phase, claim.source_episodes))
     if figure is not None:
         lines += ["", f"![{title}]({figure.name})"]
@@ -92,12 +93,13 @@ def _claim_section(claim: Claim, outcome: ClaimResult | str, figures: dict[tuple
 
 
 def write_report(results_dir: str | Path, *, smoothing: int | None = None, alpha: float = 0.05,
-                 allow_incomplete: bool = False) -> Path:
+                 margin: float = EQUIVALENCE_MARGIN, allow_incomplete: bool = False) -> Path:
     """Write ``stats.csv``, the figures and ``REPORT.md`` into ``results_dir``; return the report's path.
 
     Args:
         smoothing: moving-average window for the figures (statistics always use raw curves).
         alpha: significance level of every check.
+        margin: equivalence margin of the sameness checks, a fraction of base's mean in the same window.
         allow_incomplete: analyse a run in progress (curves cut to the episodes every trial has).
     """
     results_dir = Path(results_dir)
@@ -105,11 +107,11 @@ def write_report(results_dir: str | Path, *, smoothing: int | None = None, alpha
     table = read_episodes(results_dir / "episodes.csv")
     family = family_of(cfg)
     info = FAMILIES[family]
-    write_stats(results_dir / "stats.csv", pairwise_stats(table, cfg.experiment, cfg.transfer.methods,
-                                                          info.metric, allow_incomplete=allow_incomplete))
+    write_stats(results_dir / "stats.csv", pairwise_stats(table, cfg.experiment, cfg.transfer.methods, info.metric,
+                                                          margin=margin, allow_incomplete=allow_incomplete))
     figures = write_figures(table, cfg.experiment, family, cfg.transfer.methods, results_dir,
                             smoothing=smoothing, allow_incomplete=allow_incomplete)
-    outcomes = {n: evaluate_claim(c, table, cfg, alpha=alpha, allow_incomplete=allow_incomplete)
+    outcomes = {n: evaluate_claim(c, table, cfg, alpha=alpha, margin=margin, allow_incomplete=allow_incomplete)
                 for n, c in CLAIMS.items()}
     lines = [f"# Reproduction report: {cfg.experiment}", "",
              "Brys et al. 2015, *Policy Transfer using Reward Shaping*: each claim of the paper (SPEC "
@@ -117,7 +119,12 @@ def write_report(results_dir: str | Path, *, smoothing: int | None = None, alpha
              f"over per-trial window values (mean of the first 10 episodes, of all episodes = area, of the "
              f"last 10%), at p = {alpha:g}; a directional check also needs the means in the stated order. "
              f"\"Better\" means {'more' if info.higher_is_better else 'fewer'} "
-             f"{info.y_label.lower()}. Every pairwise test is in `stats.csv`.", "",
+             f"{info.y_label.lower()}. A claim of sameness (\"no jumpstart\", \"starts like\", \"no "
+             f"differences\") is tested for equivalence, not read from a non-significant difference: two "
+             f"one-sided Welch t-tests (TOST) that the means differ by less than {margin:g} x the base learner's "
+             f"mean in the same window, passing at p < {alpha:g}, with the plain Student's t p beside it; claim "
+             f"6's \"matches\" is the one-sided half (not worse by that margin). Every pairwise test is in "
+             f"`stats.csv`, with the margin and the TOST p.", "",
              "## Summary", "", "| claim | figure | verdict |", "|---|---|---|"]
     for n, outcome in outcomes.items():
         verdict = outcome if isinstance(outcome, str) else _VERDICT[outcome.holds]

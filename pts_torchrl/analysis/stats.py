@@ -4,7 +4,10 @@ Curves are ``[trials, episodes]`` arrays. A *window* reduces each trial's curve 
 ``first10`` (mean of the first 10 episodes: jumpstart), ``area`` (mean over all episodes: the
 area under the curve divided by its length) and ``last10pct`` (mean of the last 10% of
 episodes, at least one: asymptotic performance). Methods are compared with two-sided Student's
-t-tests with equal variances (``scipy.stats.ttest_ind``), the paper's test at p = 0.05.
+t-tests with equal variances (``scipy.stats.ttest_ind``), the paper's test at p = 0.05. Sameness is
+shown, not assumed from a non-significant difference: :func:`tost` is Schuirmann's two one-sided
+Welch t-tests against a margin, by default :data:`EQUIVALENCE_MARGIN` (5%) of the base learner's
+mean in the same window.
 
 Example:
     >>> import numpy as np
@@ -28,11 +31,14 @@ import scipy.stats
 
 from pts_torchrl.analysis.results import EpisodeTable, Metric
 
-__all__ = ["STATS_COLUMNS", "WINDOWS", "StatRow", "TTest", "Window", "confidence_band", "episode_mean",
-           "one_sample_t", "pairwise_stats", "student_t", "window_values", "write_stats"]
+__all__ = ["EQUIVALENCE_MARGIN", "STATS_COLUMNS", "WINDOWS", "Equivalence", "StatRow", "TTest", "Window",
+           "confidence_band", "episode_mean", "non_inferiority", "one_sample_t", "pairwise_stats", "student_t",
+           "tost", "window_values", "write_stats"]
 
 Window = Literal["first10", "area", "last10pct"]
 WINDOWS: tuple[Window, ...] = ("first10", "area", "last10pct")
+EQUIVALENCE_MARGIN = 0.05
+"""Equivalence margin as a fraction of the base learner's mean (the same window): 5% of base."""
 
 
 def episode_mean(curves: np.ndarray, first: int, last: int) -> np.ndarray:
@@ -105,6 +111,53 @@ def one_sample_t(a: np.ndarray, popmean: float) -> TTest:
     return TTest(mean_a, popmean, float(result.statistic), float(result.pvalue), df)
 
 
+@dataclass(frozen=True)
+class Equivalence:
+    """A one-sided Welch test or a TOST: the means, the absolute margin, the binding t, its p and df."""
+
+    mean_a: float
+    mean_b: float
+    margin: float
+    t: float
+    p: float
+    df: float
+
+
+def non_inferiority(a: np.ndarray, b: np.ndarray, margin: float) -> Equivalence:
+    """One-sided Welch t-test that ``a`` is not below ``b`` by ``margin`` or more.
+
+    With ``d = mean_a - mean_b``, ``se = sqrt(s_a^2 / n_a + s_b^2 / n_b)`` and the Welch-Satterthwaite
+    df, H0: ``d <= -margin`` against H1: ``d > -margin``; ``t = (d + margin) / se``, ``p = P(T_df >= t)``.
+    Two constant samples give p = 0 when ``d > -margin``, else p = 1; fewer than 2 values in a sample
+    give NaN.
+    """
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    mean_a, mean_b = float(a.mean()), float(b.mean())
+    if min(len(a), len(b)) < 2 or not margin >= 0.0:
+        return Equivalence(mean_a, mean_b, margin, math.nan, math.nan, math.nan)
+    shift = mean_a - mean_b + margin
+    va, vb = float(a.var(ddof=1)) / len(a), float(b.var(ddof=1)) / len(b)
+    if va + vb == 0.0:
+        df = float(len(a) + len(b) - 2)
+        return Equivalence(mean_a, mean_b, margin, math.copysign(math.inf, shift), 0.0 if shift > 0 else 1.0, df)
+    df = (va + vb) ** 2 / (va ** 2 / (len(a) - 1) + vb ** 2 / (len(b) - 1))
+    t = shift / math.sqrt(va + vb)
+    return Equivalence(mean_a, mean_b, margin, t, float(scipy.stats.t.sf(t, df)), df)
+
+
+def tost(a: np.ndarray, b: np.ndarray, margin: float) -> Equivalence:
+    """Two one-sided Welch t-tests (Schuirmann 1987) that ``|mean_a - mean_b| < margin``.
+
+    H0: ``|d| >= margin``; ``p = max(p_low, p_high)`` of :func:`non_inferiority` in both directions
+    (``t_low = (d + margin) / se``, ``t_high = (d - margin) / se``); ``t`` is the binding one.
+    Equivalent at level alpha when ``p < alpha``.
+    """
+    low, high = non_inferiority(a, b, margin), non_inferiority(b, a, margin)
+    if not high.p > low.p:
+        return low
+    return Equivalence(low.mean_a, low.mean_b, margin, -high.t, high.p, high.df)
+
+
 def confidence_band(curves: np.ndarray, level: float = 0.95) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per-episode mean and the ``level`` t-interval: mean +- t_{(1+level)/2, n-1} sd / sqrt(n).
 
@@ -133,14 +186,20 @@ class StatRow:
     t: float
     p: float
     df: int
+    margin: float
+    p_equivalence: float
 
 
 STATS_COLUMNS: tuple[str, ...] = tuple(f.name for f in fields(StatRow))
 
 
 def pairwise_stats(table: EpisodeTable, experiment: str, methods: Sequence[str], metric: Metric,
-                   *, allow_incomplete: bool = False) -> list[StatRow]:
-    """Every window and every pair of ``methods`` (in the given order) at every transfer point."""
+                   *, margin: float = EQUIVALENCE_MARGIN, allow_incomplete: bool = False) -> list[StatRow]:
+    """Every window and every pair of ``methods`` (in the given order) at every transfer point.
+
+    Each row has Student's t and the :func:`tost` p against ``margin`` times base's mean in that
+    window (NaN without a ``base`` method).
+    """
     rows: list[StatRow] = []
     points = sorted({k for e, phase, k, _ in table.groups() if e == experiment and phase == "target"})
     for k in points:
@@ -149,9 +208,11 @@ def pairwise_stats(table: EpisodeTable, experiment: str, methods: Sequence[str],
                                   allow_incomplete=allow_incomplete) for m in methods if m in present}
         for window in WINDOWS:
             values = {m: window_values(c, window) for m, c in curves.items()}
+            delta = margin * abs(float(values["base"].mean())) if "base" in values else math.nan
             for a, b in itertools.combinations(values, 2):
                 r = student_t(values[a], values[b])
-                rows.append(StatRow(experiment, k, window, a, b, r.mean_a, r.mean_b, r.t, r.p, r.df))
+                e = tost(values[a], values[b], delta)
+                rows.append(StatRow(experiment, k, window, a, b, r.mean_a, r.mean_b, r.t, r.p, r.df, delta, e.p))
     return rows
 
 

@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
+import scipy.stats
 
 from pts_torchrl.analysis.claims import CLAIMS, ClaimContext
 
@@ -45,6 +47,30 @@ def test_claim3_ppr_dip():
     assert [c.passed for c in result.checks] == [True] * 7 and result.holds is True
     curves["pts+ppr"] = _noisy(ppr)  # drops as much as PPR
     assert CLAIMS[3].check(curves, LOWER).holds is False
+
+
+def test_claim3_no_jumpstart_is_equivalence_not_non_significance():
+    # the 100-trial Mountain Car run: base's first 10 episodes all hit the 4000-step cap, PTS's average
+    # 3997 (a 0.1% difference, Student's t p = 0.03): the old "not significantly different" rule failed
+    # claim 3 on it; TOST against 5% of base's mean (200 steps) shows PTS starts like base.
+    e = np.arange(1, 201)
+    later = 2000 * np.exp(-e / 40.0) + 300
+    base = np.where(e <= 10, 4000.0, _noisy(later, trials=100))
+    pts_start = np.array([4000.0] * 95 + [3930.0] * 4 + [3980.0])
+    pts = np.where(e <= 10, pts_start[:, None], _noisy(0.6 * later + 120, trials=100))
+    ppr = _noisy(np.where(e <= 20, 400.0, np.where(e <= 60, 2500.0, 300.0)), trials=100)
+    both = _noisy(np.where(e <= 20, 400.0, np.where(e <= 60, 900.0, 300.0)), trials=100)
+    curves = {"base": base, "ppr": ppr, "pts": pts, "pts+ppr": both}
+    result = CLAIMS[3].check(curves, LOWER)
+    jump = result.checks[4]
+    assert "no jumpstart" in jump.statement and "TOST, Welch" in jump.test and "3997 vs 4000" in jump.test
+    se = pts_start.std(ddof=1) / 10.0  # pooled: sqrt(s^2 / 2 * 2 / 100); Welch's se, df 99 are PTS's alone
+    assert jump.plain_p == pytest.approx(2 * scipy.stats.t.sf(3.0 / se, 198)) and 0.03 < jump.plain_p < 0.035
+    assert jump.statistic == pytest.approx((-3.0 + 200.0) / se)  # the binding side: d > -margin
+    assert jump.p == pytest.approx(scipy.stats.t.sf((-3.0 + 200.0) / se, 99)) and jump.passed is True
+    assert result.checks[5].passed is True and result.holds is True
+    tight = CLAIMS[3].check(curves, ClaimContext(higher_is_better=False, margin=0.0005))  # 2 steps < 3
+    assert tight.checks[4].passed is False and tight.holds is False
 
 
 def test_claim4_below_cap():

@@ -52,6 +52,8 @@ def test_report_states_holds_and_fails(tmp_path):
     assert "![Fig. 6: Heavy Cart Pole after 100 source episodes](fig6_cart_pole_target_100.png)" in text
     assert "| trials | 10 |" in text and "| seed | 0 |" in text and "| version: torch | 2.13 |" in text
     assert "one-sample t" in text and "Operationalisation:" in text
+    assert "two one-sided Welch t-tests (TOST)" in text and "| plain Student's t p | passed |" in text
+    assert "one-sided Welch t per block" in text
     for name in ("stats.csv", "fig4_cart_pole_source.png", "fig5_cart_pole_target_25.png",
                  "fig6_cart_pole_target_100.png"):
         assert (results / name).is_file()

@@ -1,4 +1,4 @@
-"""Windows, Student's t-tests (against hand computation) and the confidence band."""
+"""Windows, Student's t-tests and TOST (against hand computation and scipy) and the confidence band."""
 from __future__ import annotations
 
 import math
@@ -11,9 +11,11 @@ from pts_torchrl.analysis.results import EpisodeTable, curve_rows
 from pts_torchrl.analysis.stats import (
     STATS_COLUMNS,
     confidence_band,
+    non_inferiority,
     one_sample_t,
     pairwise_stats,
     student_t,
+    tost,
     window_values,
     write_stats,
 )
@@ -47,6 +49,45 @@ def test_one_sample_t_matches_scipy():
     expected = scipy.stats.ttest_1samp(a, 10.0)
     assert (r.t, r.p, r.df) == pytest.approx((expected.statistic, expected.pvalue, 3))
     assert one_sample_t(np.full(5, 1000.0), 1000.0).p == 1.0
+
+
+def test_tost_by_hand_and_against_scipy():
+    a, b = np.array([10.0, 12.0, 11.0, 13.0]), np.array([9.0, 11.0, 10.0])
+    # d = 11.5 - 10 = 1.5; s_a^2 = 5/3, s_b^2 = 1; se^2 = 5/12 + 1/3 = 3/4; Welch-Satterthwaite df
+    se, va, vb = math.sqrt(0.75), 5.0 / 12.0, 1.0 / 3.0
+    df = 0.75 ** 2 / (va ** 2 / 3 + vb ** 2 / 2)
+    low, high = non_inferiority(a, b, 2.0), non_inferiority(b, a, 2.0)
+    assert (low.t, low.df) == pytest.approx(((1.5 + 2.0) / se, df))
+    assert low.p == pytest.approx(scipy.stats.t.sf((1.5 + 2.0) / se, df))
+    assert high.p == pytest.approx(scipy.stats.t.cdf((1.5 - 2.0) / se, df))
+    # scipy's one-sided Welch tests of the shifted samples: H1 d > -margin and H1 d < margin
+    ref_low = scipy.stats.ttest_ind(a + 2.0, b, equal_var=False, alternative="greater")
+    ref_high = scipy.stats.ttest_ind(a - 2.0, b, equal_var=False, alternative="less")
+    r = tost(a, b, 2.0)
+    assert r.p == pytest.approx(max(ref_low.pvalue, ref_high.pvalue)) and r.p == pytest.approx(high.p)
+    assert r.t == pytest.approx(ref_high.statistic)  # the binding side
+    assert (r.mean_a, r.mean_b, r.margin) == (11.5, 10.0, 2.0)
+
+
+def test_tost_equivalent_only_within_the_margin():
+    rng = np.random.default_rng(3)
+    base = 1000.0 + rng.normal(0.0, 1.0, 30)
+    margin = 0.05 * base.mean()
+    close = base.mean() * 1.001 + rng.normal(0.0, 1.0, 30)  # 0.1% apart, tiny variance
+    far = base.mean() * 1.2 + rng.normal(0.0, 1.0, 30)  # 20% apart
+    assert tost(close, base, margin).p < 1e-20
+    assert student_t(close, base).p < 0.05  # yet significantly different
+    assert tost(far, base, margin).p > 0.999
+    assert tost(base, far, margin).p > 0.999
+    assert tost(close, base, 0.0).p >= 0.5  # a zero margin can never be shown
+
+
+def test_tost_constant_samples():
+    assert tost(np.full(5, 4000.0), np.full(5, 3999.0), 1.5).p == 0.0
+    assert tost(np.full(5, 4000.0), np.full(5, 3990.0), 1.5).p == 1.0
+    one = tost(np.full(5, 4000.0), np.array([3990.0, 4000.0, 4010.0]), 200.0)
+    assert one.df == pytest.approx(2.0)  # Welch: only the varying sample's df
+    assert math.isnan(tost(np.ones(1), np.ones(3), 1.0).p)
 
 
 def test_windows():
@@ -88,8 +129,14 @@ def test_pairwise_stats_rows_and_csv(tmp_path):
     b = window_values(table.curves("target", "ppr", 25), "first10")
     assert first.t == pytest.approx(scipy.stats.ttest_ind(a, b).statistic)
     assert first.df == 6
+    margin = 0.05 * a.mean()
+    assert first.margin == pytest.approx(margin) and first.p_equivalence == pytest.approx(tost(a, b, margin).p)
+    assert all(row.margin == pytest.approx(0.1 * window_values(table.curves("target", "base", row.source_episodes),
+                                                                row.window).mean())
+               for row in pairwise_stats(table, "mc", methods, "steps", margin=0.1))
+    assert math.isnan(pairwise_stats(table, "mc", ("ppr", "pts"), "steps")[0].p_equivalence)  # no base
     text = write_stats(tmp_path / "stats.csv", stats).read_text().splitlines()
     assert text[0] == ",".join(STATS_COLUMNS)
     assert STATS_COLUMNS == ("experiment", "source_episodes", "window", "method_a", "method_b", "mean_a",
-                             "mean_b", "t", "p", "df")
+                             "mean_b", "t", "p", "df", "margin", "p_equivalence")
     assert len(text) == 1 + len(stats)
