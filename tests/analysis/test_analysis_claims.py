@@ -92,6 +92,11 @@ def test_claim6_catch_up_episode():
     assert CLAIMS[6].check(early, HIGHER).checks[2].passed is False  # matched from the start
     short = {m: c[:, :300] for m, c in curves.items()}
     assert CLAIMS[6].check(short, HIGHER).holds is None  # cannot see episode 600
+    # equal means, but too noisy to show PTS within 5% of base's mean (15 steps): a non-significant
+    # difference is not a match, so there is no catch-up episode
+    noisy = {m: _noisy(np.full(1000, 800.0), trials=5, sd=400.0) for m in ("ppr", "pts", "pts+ppr")}
+    catch_up = CLAIMS[6].check({**noisy, "base": _noisy(base)}, HIGHER).checks[2]
+    assert np.isnan(catch_up.statistic) and catch_up.passed is False
 
 
 def test_claim8_no_differences_among_transfer_methods():
