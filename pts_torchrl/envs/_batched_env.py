@@ -4,7 +4,9 @@ Each environment is *stateless* in TorchRL's sense: the whole state of copy ``b`
 tensordict, as ``"observation"`` (the physical state, which is fully observed) and ``"step_count"``
 (the steps taken in the current episode). The physics lives in a pure function over tensors; this
 module only wraps it: specs, input checks, the episode cap (a truncation), per-copy resets through the
-``"_reset"`` mask, and seeding through a ``torch.Generator``.
+``"_reset"`` mask, and seeding through a ``torch.Generator`` (one seed) or
+:class:`~pts_torchrl.envs.trial_generators.TrialGenerators` (one seed per copy, so each copy's random
+starts are its own stream whatever the batch).
 """
 from __future__ import annotations
 
@@ -17,6 +19,8 @@ from tensordict import TensorDict, TensorDictBase
 from torch import Tensor
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
+
+from pts_torchrl.envs.trial_generators import TrialGenerators
 
 StartMode = Literal["fixed", "uniform"]
 """How an episode starts: the paper's ``"fixed"`` start state, or ``"uniform"`` random starts."""
@@ -42,7 +46,8 @@ class BatchedClassicControlEnv(EnvBase):
         n_actions: number of discrete actions.
         obs_low, obs_high: bounds of the observation, one per state dimension.
         batch_size: number of independent copies, an int or a shape; ``()`` for a single unbatched copy.
-        seed: seed of the environment's ``torch.Generator``; ``None`` draws a fresh one.
+        seed: seed of the environment's ``torch.Generator``; ``None`` draws a fresh one; a sequence of
+            ``B`` seeds (1-d batch) gives every copy its own generator.
         device: where the tensors live.
         dtype: floating dtype of observations and rewards.
         start: ``"fixed"`` or ``"uniform"``.
@@ -57,7 +62,7 @@ class BatchedClassicControlEnv(EnvBase):
         obs_low: Sequence[float],
         obs_high: Sequence[float],
         batch_size: int | Sequence[int],
-        seed: int | None,
+        seed: int | Sequence[int] | None,
         device: torch.device | str | None,
         dtype: torch.dtype,
         start: StartMode,
@@ -76,7 +81,13 @@ class BatchedClassicControlEnv(EnvBase):
         self.max_episode_steps = max_episode_steps
         self._build_specs(obs_low, obs_high)
         self._generator = torch.Generator(device=self.device)
-        self.set_seed(seed)
+        if isinstance(seed, Sequence):
+            if len(self.batch_size) != 1 or len(seed) != self.batch_size[0]:
+                raise ValueError(f"{len(seed)} per-copy seeds for batch_size {tuple(self.batch_size)}: pass one "
+                                 "seed per copy of a 1-d batch, or a single int")
+            self._set_seed(seed)
+        else:
+            self.set_seed(seed)
 
     def _build_specs(self, obs_low: Sequence[float], obs_high: Sequence[float]) -> None:
         shape = self.batch_size
@@ -114,16 +125,27 @@ class BatchedClassicControlEnv(EnvBase):
         """The pure dynamics without TensorDict overhead (for fast loops): ``(next_state, reward, terminated)``."""
         return self._physics(state, action)
 
-    def start_states(self) -> Tensor:
-        """Fresh start states ``[*B, d]`` of every copy (random ones drawn from :attr:`generator`)."""
-        return self._start_states()
+    def start_states(self, mask: Tensor | None = None) -> Tensor:
+        """Fresh start states ``[*B, d]`` (random ones drawn from :attr:`generator`).
+
+        With per-copy generators and a ``mask``, only the masked copies draw; the others' rows are unspecified.
+        """
+        if mask is None or not isinstance(self._generator, TrialGenerators):
+            return self._start_states()
+        with self._generator.only(mask):
+            return self._start_states()
 
     @property
-    def generator(self) -> torch.Generator:
-        """The environment's random generator (seeded by ``seed``)."""
+    def generator(self) -> torch.Generator | TrialGenerators:
+        """The environment's random generator (seeded by ``seed``), or its per-copy generators."""
         return self._generator
 
-    def _set_seed(self, seed: int | None) -> None:
+    def _set_seed(self, seed: int | Sequence[int] | None) -> None:
+        if isinstance(seed, Sequence):
+            self._generator = TrialGenerators(seed, self.device)
+            return
+        if isinstance(self._generator, TrialGenerators):
+            self._generator = torch.Generator(device=self.device)
         if seed is None:
             self._generator.seed()
         else:
@@ -189,7 +211,7 @@ class BatchedClassicControlEnv(EnvBase):
         done = tensordict.get("done")
         if not done.any():
             return tensordict
-        tensordict.set("observation", torch.where(done, self._start_states(), tensordict.get("observation")))
+        tensordict.set("observation", torch.where(done, self.start_states(done), tensordict.get("observation")))
         tensordict.set("step_count", tensordict.get("step_count").masked_fill(done, 0))
         for key in ("terminated", "truncated", "done"):
             tensordict.set(key, torch.zeros_like(done))
@@ -199,9 +221,10 @@ class BatchedClassicControlEnv(EnvBase):
         # Start states for every copy; with a partial "_reset" mask EnvBase.reset keeps the old
         # values of the copies that are not reset.
         shape, device = (*self.batch_size, 1), self.device
+        mask = None if tensordict is None else tensordict.get("_reset", None)
         return TensorDict._new_unsafe(
             {
-                "observation": self._start_states(),
+                "observation": self.start_states(mask),
                 "step_count": torch.zeros(shape, dtype=torch.int64, device=device),
                 "terminated": torch.zeros(shape, dtype=torch.bool, device=device),
                 "truncated": torch.zeros(shape, dtype=torch.bool, device=device),

@@ -16,6 +16,7 @@ import torch
 from torch import Tensor
 
 from pts_torchrl.envs._batched_env import BatchedClassicControlEnv, StartMode, check_start
+from pts_torchrl.envs.trial_generators import uniform
 
 
 @dataclass(frozen=True)
@@ -80,7 +81,7 @@ def mountain_car_start(
     if check_start(start) == "fixed":
         x = torch.full(tuple(shape), params.start_position, dtype=dtype, device=device)
     else:
-        u = torch.rand(tuple(shape), generator=generator, dtype=torch.float64, device=device)
+        u = uniform(tuple(shape), generator=generator, device=device)
         low, high = params.uniform_start_low, params.uniform_start_high
         x = (u * (high - low) + low).to(dtype)
     return torch.stack((x, torch.zeros_like(x)), dim=-1)

@@ -17,6 +17,7 @@ import torch
 from torch import Tensor
 
 from pts_torchrl.envs._batched_env import BatchedClassicControlEnv, StartMode, check_start
+from pts_torchrl.envs.trial_generators import uniform
 
 
 @dataclass(frozen=True)
@@ -79,7 +80,7 @@ def mountain_car_3d_start_offset(
     device: torch.device | str | None = None,
 ) -> Tensor:
     """One start offset per car, ``[*shape]`` in ``[-0.005, 0.005)``, drawn in float64 from ``generator``."""
-    u = torch.rand(tuple(shape), generator=generator, dtype=torch.float64, device=device)
+    u = uniform(tuple(shape), generator=generator, device=device)
     r = params.start_offset_range
     return (u * (2 * r) - r).to(dtype)
 
@@ -99,7 +100,7 @@ def mountain_car_3d_start(
     if check_start(start) == "fixed":
         pos = (start_offset + params.start_position).unsqueeze(-1).expand(*start_offset.shape, 2)
     else:
-        u = torch.rand((*start_offset.shape, 2), generator=generator, dtype=torch.float64, device=start_offset.device)
+        u = uniform((*start_offset.shape, 2), generator=generator, device=start_offset.device)
         low, high = params.uniform_start_low, params.uniform_start_high
         pos = (u * (high - low) + low).to(start_offset.dtype)
     return torch.stack((pos, torch.zeros_like(pos)), dim=-1).flatten(-2)

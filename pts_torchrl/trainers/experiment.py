@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 import platform
-import time
 import zlib
 from pathlib import Path
 from typing import Callable
@@ -22,6 +21,7 @@ import torch
 
 from pts_torchrl.analysis.results import curve_rows, write_episodes
 from pts_torchrl.config import ConfigError, ExperimentConfig, dump_config
+from pts_torchrl.trainers.blocks import Block, BlockResult, block_setup, drive
 from pts_torchrl.modules.artifact import load_source_policy, save_source_policy
 from pts_torchrl.trainers.checkpoint import load_checkpoint, save_atomic
 from pts_torchrl.trainers.factories import make_source_policy
@@ -97,7 +97,7 @@ class Experiment:
         dump_config(self.cfg, self.out_dir / "config.yaml")
         (self.out_dir / "versions.json").write_text(json.dumps(versions(), indent=2) + "\n")
         runs = [{"name": s.name, "phase": s.phase, "source_episodes": s.source_episodes, "method": s.method,
-                 "seed": s.seed, "env_seed": s.seed + 1, "episodes": s.episodes} for s in self.plan]
+                 "seed": s.seed, "episodes": s.episodes} for s in self.plan]
         (self.out_dir / "runs.json").write_text(json.dumps(runs, indent=2) + "\n")
 
     def result_path(self, spec: RunSpec) -> Path:
@@ -107,9 +107,20 @@ class Experiment:
         """The transferred policy after ``source_episodes`` source episodes, one greedy Q per trial."""
         return self.out_dir / "policies" / f"source-{source_episodes}.pt"
 
+    def block_path(self, block: Block) -> Path:
+        """A finished block of a run's trials (an executor's task), until the whole run is assembled."""
+        return self.out_dir / "runs" / "blocks" / f"{block.name}.pt"
+
     def finished_episodes(self) -> int:
-        """Episodes of the runs already finished (for a resumed progress bar)."""
-        return sum(spec.episodes * self.cfg.trials for spec in self.plan if self.result_path(spec).exists())
+        """Episodes of the runs, and blocks of runs, already finished (for a resumed progress bar)."""
+        done = sum(spec.episodes * self.cfg.trials for spec in self.plan if self.result_path(spec).exists())
+        blocks = self.out_dir / "runs" / "blocks"
+        episodes = {spec.name: spec.episodes for spec in self.plan}
+        for path in blocks.glob("*.pt") if blocks.is_dir() else ():
+            name, trials = path.stem.split(".trials-")
+            first, last = map(int, trials.split("-"))
+            done += episodes.get(name, 0) * (last - first + 1)
+        return done
 
     def run(self) -> Path:
         """Run every unfinished run, then write ``episodes.csv``; returns its path."""
@@ -118,39 +129,35 @@ class Experiment:
                 self.run_one(spec)
         return self.write_episodes()
 
-    def setup(self, spec: RunSpec) -> RunSetup:
-        """What a run needs; a target run loads its source policy artifact (the source run must be done)."""
-        cfg = self.cfg
+    def source_weights(self, spec: RunSpec) -> torch.Tensor | None:
+        """A target run's per-trial source Q weights, from its policy artifact (the source run must be done)."""
         if spec.phase == "source":
-            return RunSetup(cfg.source, cfg.source.learner, spec, cfg, None)
-        policy, _ = load_source_policy(self.policy_path(spec.source_episodes), expected_env=cfg.source.env.name)
-        return RunSetup(cfg.target, cfg.target_learner(spec.method), spec, cfg, policy.q.weight)
+            return None
+        policy, _ = load_source_policy(self.policy_path(spec.source_episodes), expected_env=self.cfg.source.env.name)
+        return policy.q.weight
+
+    def setup(self, spec: RunSpec) -> RunSetup:
+        """What a run of all the trials needs; a target run loads its source policy artifact."""
+        return block_setup(self.cfg, Block(spec, 0, self.cfg.trials), self.source_weights(spec))
 
     def run_one(self, spec: RunSpec) -> None:
         """Run (or resume from its checkpoint) one run of the plan and write its results."""
-        setup = self.setup(spec)
-        run = make_run(setup)
+        run = make_run(self.setup(spec))
         checkpoint = self.out_dir / "checkpoint" / f"{spec.name}.pt"
         if checkpoint.exists():
             run.load_state_dict(load_checkpoint(checkpoint))
-        every = self.cfg.checkpoint_every_s
-        last_checkpoint, reported = time.monotonic(), run.episodes_done
-        while not run.finished:
-            agent_steps = run.advance(min(every, 1.0) if every else 1.0)
-            if self.progress is not None:
-                done = run.episodes_done
-                self.progress(spec.name, done - reported, agent_steps)
-                reported = done
-            if every and not run.finished and time.monotonic() - last_checkpoint >= every:
-                save_atomic(run.state_dict(), checkpoint)
-                last_checkpoint = time.monotonic()
+        drive(run, spec.name, self.progress, checkpoint, self.cfg.checkpoint_every_s)
         steps, returns, weights = run.results()
+        self.save_run(spec, BlockResult(torch.from_numpy(steps), torch.from_numpy(returns), weights))
+        checkpoint.unlink(missing_ok=True)
+
+    def save_run(self, spec: RunSpec, result: BlockResult) -> None:
+        """Write a finished run to ``runs/`` (and a source run's policy to ``policies/``)."""
         if spec.phase == "source" and spec.episodes in self.cfg.transfer.source_episodes:
-            policy = make_source_policy(self.cfg.source.features, weights)
+            policy = make_source_policy(self.cfg.source.features, result.weights)
             save_source_policy(self.policy_path(spec.episodes), policy, source_env=self.cfg.source.env.name,
                                episodes=spec.episodes, seed=spec.seed, extra={"experiment": self.cfg.experiment})
-        save_atomic({"steps": torch.from_numpy(steps), "returns": torch.from_numpy(returns)}, self.result_path(spec))
-        checkpoint.unlink(missing_ok=True)
+        save_atomic({"steps": result.steps, "returns": result.returns}, self.result_path(spec))
 
     def write_episodes(self) -> Path:
         """Assemble ``episodes.csv`` from the finished runs, in plan order."""

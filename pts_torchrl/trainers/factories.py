@@ -12,8 +12,8 @@ from pts_torchrl.modules.source_policy import GreedySourcePolicy
 DTYPES = {"float32": torch.float32, "float64": torch.float64}
 
 
-def make_env(cfg: EnvConfig, batch: int, seed: int, dtype: torch.dtype, device: str = "cpu"):
-    """The batched TorchRL environment of an :class:`EnvConfig` with ``batch`` copies.
+def make_env(cfg: EnvConfig, batch: int, seed: int | list[int], dtype: torch.dtype, device: str = "cpu"):
+    """The batched TorchRL environment of an :class:`EnvConfig` with ``batch`` copies (``seed``: one, or one per copy).
 
     Mario: ``max_episode_steps`` is the game's own time limit (a time-out is a death, a termination).
     """
@@ -21,8 +21,9 @@ def make_env(cfg: EnvConfig, batch: int, seed: int, dtype: torch.dtype, device: 
         from pts_torchrl.envs.mario import MarioEnv
 
         level = cfg.level
-        return MarioEnv(batch_size=batch, seed=seed, device=device, level_seed=level.seed, difficulty=level.difficulty,
-                        level_length=level.length, enemies=level.enemies, gaps=level.gaps,
+        return MarioEnv(batch_size=batch, seed=seed if isinstance(seed, int) else None, device=device,
+                        level_seed=level.seed, difficulty=level.difficulty, level_length=level.length,
+                        enemies=level.enemies, gaps=level.gaps,
                         time_limit=cfg.max_episode_steps)
     common = dict(batch_size=batch, seed=seed, dtype=dtype, device=device, max_episode_steps=cfg.max_episode_steps,
                   start=cfg.start)

@@ -46,7 +46,7 @@ class ChunkedFusedRun:
         self.episodes = setup.spec.episodes
         self.steps = np.zeros((batch, self.episodes), np.int32)
         self.returns = np.zeros((batch, self.episodes), np.float64)
-        self.draws = DrawStream(setup.spec.seed, batch, setup.cfg.engine.chunk_steps)
+        self.draws = DrawStream(setup.spec.seed, batch, setup.cfg.engine.chunk_steps, first_trial=setup.first_trial)
         self.agent.initial_action(self.state, self.draws.initial().numpy())
         self.chunk = self.draws.next_chunk().numpy()
         self.finished = False
@@ -114,7 +114,7 @@ class FusedRun(ChunkedFusedRun):
         if task.env.start != "fixed":
             raise ValueError("the fused engine runs fixed starts only; use engine.backend=torch for start: uniform")
         batch = cfg.trials
-        env = make_env(task.env, batch, setup.spec.seed + 1, torch.float64)
+        env = make_env(task.env, batch, setup.env_seeds, torch.float64)
         name = FUSED_ENVS[task.env.name]
         offsets = env.start_offset.numpy() if name == "mc3d" else None
         kwargs = {}

@@ -21,7 +21,7 @@ class MarioFusedRun(ChunkedFusedRun):
         if task.env.name != "mario" or task.features.kind != "tabular":
             raise ValueError("MarioFusedRun runs the tabular Mario tasks")
         batch = cfg.trials
-        env = make_env(task.env, batch, setup.spec.seed + 1, torch.float64)
+        env = make_env(task.env, batch, setup.env_seeds, torch.float64)
         kwargs: dict = {}
         if setup.uses_pts or setup.uses_ppr:
             mapping = make_mapping(cfg.transfer.mapping, 12)

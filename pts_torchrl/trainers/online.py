@@ -40,6 +40,7 @@ class OnlineTrainer(nn.Module):
             ``end_episodes(mask)``.
         shaping: ``None`` or a module with ``shaping_reward(transition) -> F``.
         episodes: episodes per trial. seed: of the learner's draws. chunk_steps: draws per chunk.
+        first_trial: the index of the batch's first trial (each trial draws from its own stream).
         corrected_selection: act on ``Q + Phi`` instead of Q (needs PTS shaping).
 
     Everything runs on the device of the task's features; the modules must live there too. Steps run
@@ -48,7 +49,7 @@ class OnlineTrainer(nn.Module):
 
     def __init__(self, task: Task, q: nn.Module, learner: nn.Module, behaviour: nn.Module,
                  shaping: nn.Module | None = None, *, episodes: int, seed: int, chunk_steps: int = 1024,
-                 corrected_selection: bool = False) -> None:
+                 corrected_selection: bool = False, first_trial: int = 0) -> None:
         super().__init__()
         if episodes < 1:
             raise ValueError(f"episodes must be >= 1, got {episodes}")
@@ -59,7 +60,7 @@ class OnlineTrainer(nn.Module):
         self.state = task.initial()
         self.features = task.features(self.state)
         batch, device = self.features.shape[0], self.features.device
-        self.draws = DrawStream(seed, batch, chunk_steps, device)
+        self.draws = DrawStream(seed, batch, chunk_steps, device, first_trial)
         self.register_buffer("episode", torch.zeros(batch, dtype=torch.int64, device=device))
         self.register_buffer("episode_step", torch.zeros(batch, dtype=torch.int64, device=device))
         self.register_buffer("episode_return", torch.zeros(batch, dtype=torch.float64, device=device))

@@ -9,6 +9,7 @@ import numpy as np
 import torch
 
 from pts_torchrl.config.schema import ExperimentConfig, LearnerConfig, TaskConfig
+from pts_torchrl.envs.trial_generators import ENV_STREAM, trial_seeds
 from pts_torchrl.learners.td_lambda import TDLambda
 from pts_torchrl.modules import EpsilonGreedy, LinearQ, PolicyReuse, PolicyTransferShaping, StatePotentialShaping
 from pts_torchrl.modules.shaping import cart_pole_angle_potential
@@ -35,13 +36,19 @@ class RunSpec:
 
 @dataclass
 class RunSetup:
-    """Everything a backend needs to build a run."""
+    """Everything a backend needs to build a run: ``cfg.trials`` trials, ``first_trial`` onwards."""
 
     task: TaskConfig
     learner: LearnerConfig
     spec: RunSpec
     cfg: ExperimentConfig
     source_weights: torch.Tensor | None  # [B, A_src, F_src] for transfer methods
+    first_trial: int = 0
+
+    @property
+    def env_seeds(self) -> list[int]:
+        """The environment seed of each trial (its own stream, independent of the batch)."""
+        return trial_seeds(self.spec.seed, self.first_trial, self.cfg.trials, ENV_STREAM)
 
     @property
     def uses_pts(self) -> bool:
@@ -58,7 +65,7 @@ class TorchRun:
     def __init__(self, setup: RunSetup) -> None:
         cfg, task_cfg, learner_cfg = setup.cfg, setup.task, setup.learner
         batch, dtype, device = cfg.trials, DTYPES[cfg.engine.dtype], torch.device(cfg.engine.device)
-        env = make_env(task_cfg.env, batch, setup.spec.seed + 1, dtype, device)
+        env = make_env(task_cfg.env, batch, setup.env_seeds, dtype, device)
         encoder = make_encoder(task_cfg.features, device)
         self.env = env
         task = make_task(env, encoder)
@@ -83,7 +90,7 @@ class TorchRun:
                                             transfer.pts.static, dtype=dtype, device=device)
         corrected = setup.uses_pts and transfer.pts.corrected_selection and not transfer.pts.static
         self.trainer = OnlineTrainer(task, q, learner, behaviour, shaping,
-                                     episodes=setup.spec.episodes, seed=setup.spec.seed,
+                                     episodes=setup.spec.episodes, seed=setup.spec.seed, first_trial=setup.first_trial,
                                      chunk_steps=cfg.engine.chunk_steps, corrected_selection=corrected)
 
     @property

@@ -59,7 +59,7 @@ class ClassicControlTask:
         return self.env.start_states()
 
     def reset(self, state: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-        return torch.where(mask[:, None], self.env.start_states(), state)
+        return torch.where(mask[:, None], self.env.start_states(mask), state)
 
     def step(self, state: torch.Tensor, action: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         return self.env.physics(state, action)

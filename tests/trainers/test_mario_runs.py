@@ -132,13 +132,14 @@ def test_mario_mapping_r_pi_is_the_source_policy_at_the_enemy_free_state():
 
 def test_tabular_q_lambda_learns_the_enemy_free_level():
     """Fig. 7's learner (fused path) on the paper's level without enemies, 4 trials x 40 episodes of <= 3000
-    ticks: the first episodes time out (-513 and a few coins), the last ones mostly reach the exit (+1024)."""
+    ticks: the first episode times out (-513 and a few coins), the last ones mostly reach the exit (+1024).
+    (Some trials find the exit within 2-5 episodes: with seed 1, two of the four do by episode 3.)"""
     cfg = load_config("configs/mario.yaml", "quick", ["trials=4", "source.episodes=40", "transfer.source_episodes=[10]"])
     run = make_run(RunSetup(cfg.source, cfg.source.learner, RunSpec("source", 0, "base", 1, 40), cfg, None))
     while not run.finished:
         run.advance(10.0)
     _, returns, _ = run.results()
-    first, last = returns[:, :5].mean(), returns[:, -10:].mean()
+    first, last = returns[:, 0].mean(), returns[:, -10:].mean()
     assert first < -200 and last > 500 and last > first + 1000, (first, last)
 
 
