@@ -5,8 +5,9 @@
     python3 tasks.py test   # set up .venv, then run the test suite
 
 Set-up installs the CPU build of torch first (a bare ``torch`` requirement can pull a multi-GB CUDA
-build), then this package with its ``test`` extra, into ``.venv`` beside this file. It is skipped when
-``pyproject.toml`` has not changed since the last set-up. ``PTS_TORCH`` overrides the torch requirement.
+build), then this package with its ``test`` extra (``test`` also the ``ray`` extra, so the Ray
+executor's tests run), into ``.venv`` beside this file. It is skipped when ``pyproject.toml`` has not
+changed since a set-up that installed those extras. ``PTS_TORCH`` overrides the torch requirement.
 """
 from __future__ import annotations
 
@@ -30,19 +31,20 @@ def run(*cmd: str | Path) -> None:
     subprocess.run([str(c) for c in cmd], check=True, cwd=ROOT)
 
 
-def setup() -> None:
+def setup(extras: str) -> None:
     if sys.version_info < (3, 10):
         sys.exit(f"pts-torchrl needs Python 3.10 or newer; this is {sys.version.split()[0]}")
     digest = hashlib.sha256((ROOT / "pyproject.toml").read_bytes() + TORCH.encode()).hexdigest()
-    if STAMP.exists() and STAMP.read_text() == digest and PYTHON.exists():
+    done = STAMP.read_text().split() if STAMP.exists() else []
+    if done[:1] == [digest] and set(extras.split(",")) <= set(done[1:]) and PYTHON.exists():
         return
     if not PYTHON.exists():
         print(f"creating {VENV}", flush=True)
         venv.create(VENV, with_pip=True)
     run(PYTHON, "-m", "pip", "install", "--quiet", "--upgrade", "pip")
     run(PYTHON, "-m", "pip", "install", "--quiet", TORCH)
-    run(PYTHON, "-m", "pip", "install", "--quiet", "-e", ".[test]")
-    STAMP.write_text(digest)
+    run(PYTHON, "-m", "pip", "install", "--quiet", "-e", f".[{extras}]")
+    STAMP.write_text(" ".join([digest, *extras.split(",")]))
 
 
 def main_job() -> None:
@@ -54,11 +56,12 @@ def tests() -> None:
 
 
 TASKS = {"main": main_job, "test": tests, "setup": lambda: None}
+EXTRAS = {"main": "test", "test": "test,ray", "setup": "test,ray"}
 
 if __name__ == "__main__":
     if len(sys.argv) < 2 or sys.argv[1] not in TASKS:
         sys.exit(f"usage: python3 tasks.py {{{'|'.join(TASKS)}}} [pytest args for test]")
-    setup()
+    setup(EXTRAS[sys.argv[1]])
     try:
         TASKS[sys.argv[1]]()
     except subprocess.CalledProcessError as error:

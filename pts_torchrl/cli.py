@@ -3,7 +3,11 @@
     pts-torchrl run CONFIG [--profile quick|paper] [--set key=value ...] [--out DIR] [--force] [--quiet]
     pts-torchrl reproduce {mountain-car,cart-pole,mario,all} [--profile ...] [--out DIR] [--force] [--quiet]
     pts-torchrl resume DIR [--quiet]
+    pts-torchrl sweep CONFIG --grid key=[v1,v2,...] ... [--profile ...] [--set ...] [--out DIR] [--force]
     pts-torchrl report DIR
+
+``run``, ``reproduce``, ``resume`` and ``sweep`` take ``--executor local|ray [--address ADDR]
+[--trials-per-task N]`` (docs/cluster.md).
 """
 from __future__ import annotations
 
@@ -12,6 +16,8 @@ import shutil
 import sys
 import time
 from pathlib import Path
+
+from pts_torchrl.executors import EXECUTORS
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
 FAMILY_CONFIGS = {"mountain-car": "mountain_car.yaml", "cart-pole": "cart_pole.yaml", "mario": "mario.yaml"}
@@ -29,16 +35,27 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("config", help="a YAML file (see configs/ and docs/configs.md)")
     reproduce = verbs.add_parser("reproduce", help="run a paper experiment family and write its report")
     reproduce.add_argument("family", choices=[*FAMILY_CONFIGS, "all"])
-    for sub in (run, reproduce):
+    sweep = verbs.add_parser("sweep", help="run a config over a grid of values; one results directory per point")
+    sweep.add_argument("config", help="a YAML file (see configs/ and docs/configs.md)")
+    sweep.add_argument("--grid", action="append", required=True, metavar="KEY=[V1,V2,...]",
+                       help="config values to sweep (repeat for a product), e.g. --grid transfer.pts.beta=[0.1,0.5]")
+    for sub in (run, reproduce, sweep):
         sub.add_argument("--profile", default=None, help="a profile of the config (quick, the default, or paper)")
         sub.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                          help="override a config value, e.g. --set trials=5 --set target.episodes=50")
-        sub.add_argument("--out", default=None, help="results directory (default results/<experiment>-<profile>)")
+        sub.add_argument("--out", default=None, help="results directory (default results/<experiment>-<profile>; "
+                         "a sweep's results/sweep-<experiment>-<profile>)")
         sub.add_argument("--force", action="store_true", help="replace an existing results directory")
         sub.add_argument("--quiet", action="store_true", help="no progress bar")
     resume = verbs.add_parser("resume", help="finish an interrupted run from its checkpoints")
     resume.add_argument("dir")
     resume.add_argument("--quiet", action="store_true")
+    for sub in (run, reproduce, resume, sweep):
+        sub.add_argument("--executor", choices=EXECUTORS, default="local",
+                         help="local (in-process, the default) or ray (Ray tasks; needs the ray extra)")
+        sub.add_argument("--address", default=None, help="join this Ray cluster (default RAY_ADDRESS, else a local Ray)")
+        sub.add_argument("--trials-per-task", type=int, default=None, metavar="N",
+                         help="split each run's trials into tasks of N trials (default: one task per run)")
     report = verbs.add_parser("report", help="(re)write stats.csv, the figures and REPORT.md of a results directory")
     report.add_argument("dir")
     return parser
@@ -75,17 +92,17 @@ class _Progress:
             self.bar.close()
 
 
-def _execute(cfg, out: Path, quiet: bool, fresh: bool) -> Path:
+def _execute(cfg, out: Path, args, fresh: bool) -> Path:
     from pts_torchrl.analysis.report import write_report
     from pts_torchrl.trainers.experiment import Experiment
 
     experiment = Experiment(cfg, out)
     if fresh:
         experiment.write_header()
-    progress = _Progress(experiment.total_episodes, experiment.finished_episodes(), quiet, cfg.experiment)
+    progress = _Progress(experiment.total_episodes, experiment.finished_episodes(), args.quiet, cfg.experiment)
     experiment.progress = progress
     try:
-        experiment.run()
+        _executor(args).run([experiment])
     finally:
         progress.close()
     return write_report(out)
@@ -97,9 +114,54 @@ def _run_config(path: Path, args) -> Path:
     cfg = load_config(path, args.profile, args.overrides)
     out = Path(args.out) if args.out else Path("results") / f"{cfg.experiment}-{cfg.profile or 'base'}"
     _prepare_out(out, args.force)
-    report = _execute(cfg, out, args.quiet, fresh=True)
+    report = _execute(cfg, out, args, fresh=True)
     print(f"{cfg.experiment}: results in {out}, report {report}")
     return out
+
+
+def _sweep(args) -> None:
+    from pts_torchrl.config import load_config
+    from pts_torchrl.executors import sweep
+
+    config, grid = Path(args.config), sweep.parse_grid(args.grid)
+    base = load_config(config, args.profile, args.overrides)
+    out = Path(args.out) if args.out else Path("results") / f"sweep-{base.experiment}-{base.profile or 'base'}"
+    if args.force:
+        _prepare_out(out, force=True)
+    points = sweep.plan_points(config, grid, args.profile, args.overrides, out)
+    experiments = sweep.prepare(points)
+    progress = _Progress(sum(e.total_episodes for e in experiments), sum(e.finished_episodes() for e in experiments),
+                         args.quiet, f"sweep {base.experiment}")
+    for experiment in experiments:
+        experiment.progress = progress
+    try:
+        summary = sweep.run_sweep(points, grid, out, _executor(args))
+    finally:
+        progress.close()
+    print(f"sweep of {len(points)} points: results in {out}, summary {summary}")
+
+
+def _check_executor(args) -> None:
+    if args.trials_per_task is not None and args.trials_per_task < 1:
+        raise UserError(f"--trials-per-task must be a positive number of trials, got {args.trials_per_task}")
+    if args.address is not None and args.executor != "ray":
+        raise UserError("--address joins a Ray cluster; pass it with --executor ray")
+    if args.executor == "ray":
+        from pts_torchrl.executors.ray_executor import ray_module
+
+        try:
+            ray_module()
+        except ImportError as error:
+            raise UserError(str(error)) from error
+
+
+def _executor(args):
+    """The executor of the command line, made on first use (a Ray executor starts or joins Ray)."""
+    from pts_torchrl.executors import make_executor
+
+    if getattr(args, "executor_", None) is None:
+        args.executor_ = make_executor(args.executor, address=args.address, trials_per_task=args.trials_per_task)
+    return args.executor_
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -108,6 +170,8 @@ def main(argv: list[str] | None = None) -> int:
     from pts_torchrl.config import ConfigError
 
     try:
+        if args.verb != "report":
+            _check_executor(args)
         if args.verb == "run":
             _run_config(Path(args.config), args)
         elif args.verb == "reproduce":
@@ -123,8 +187,10 @@ def main(argv: list[str] | None = None) -> int:
             out = Path(args.dir)
             if not (out / "config.yaml").exists():
                 raise UserError(f"{out} is not a results directory (no config.yaml); start it with `pts-torchrl run`")
-            report = _execute(load_config(out / "config.yaml"), out, args.quiet, fresh=False)
+            report = _execute(load_config(out / "config.yaml"), out, args, fresh=False)
             print(f"resumed {out}, report {report}")
+        elif args.verb == "sweep":
+            _sweep(args)
         else:
             from pts_torchrl.analysis.report import write_report
 
@@ -138,6 +204,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("pts-torchrl: interrupted; `pts-torchrl resume DIR` continues from the last checkpoint", file=sys.stderr)
         return 130
+    finally:
+        if getattr(args, "executor_", None) is not None:
+            args.executor_.close()
     return 0
 
 
