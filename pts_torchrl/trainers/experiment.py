@@ -21,8 +21,8 @@ import torch
 
 from pts_torchrl.analysis.results import curve_rows, write_episodes
 from pts_torchrl.config import ConfigError, ExperimentConfig, dump_config
-from pts_torchrl.trainers.blocks import Block, BlockResult, block_setup, drive
 from pts_torchrl.modules.artifact import load_source_policy, save_source_policy
+from pts_torchrl.trainers.blocks import Block, BlockResult, block_setup, drive
 from pts_torchrl.trainers.checkpoint import load_checkpoint, save_atomic
 from pts_torchrl.trainers.factories import make_source_policy
 from pts_torchrl.trainers.fused_run import FusedRun
