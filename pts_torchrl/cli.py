@@ -3,21 +3,27 @@
     pts-torchrl run CONFIG [--profile quick|paper] [--set key=value ...] [--out DIR] [--force] [--quiet]
     pts-torchrl reproduce {mountain-car,cart-pole,mario,all} [--profile ...] [--out DIR] [--force] [--quiet]
     pts-torchrl resume DIR [--quiet]
+    pts-torchrl sweep CONFIG --grid key=[v1,v2,...] ... [--profile ...] [--set ...] [--out DIR] [--force]
     pts-torchrl report DIR
 
 Every error a user can cause (config, files, results, memory) is one line and exit status 2
 (``--debug`` adds the traceback); SIGINT and SIGTERM stop with the ``resume`` command to continue.
 A results directory is locked while a verb uses it; ``--force`` replaces only a results directory
 of this tool, once the new run has saved its first checkpoint (see docs/results.md).
+``run``, ``reproduce``, ``resume`` and ``sweep`` take ``--executor local|ray [--address ADDR]
+[--trials-per-task N]`` (docs/cluster.md).
 """
 from __future__ import annotations
 
 import argparse
 import signal
 import sys
+import threading
 import time
 import traceback
 from pathlib import Path
+
+from pts_torchrl.executors import EXECUTORS
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
 FAMILY_CONFIGS = {"mountain-car": "mountain_car.yaml", "cart-pole": "cart_pole.yaml", "mario": "mario.yaml"}
@@ -37,17 +43,28 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("config", help="a YAML file (see configs/ and docs/configs.md)")
     reproduce = verbs.add_parser("reproduce", parents=[common], help="run a paper experiment family and write its report")
     reproduce.add_argument("family", choices=[*FAMILY_CONFIGS, "all"])
-    for sub in (run, reproduce):
+    sweep = verbs.add_parser("sweep", parents=[common], help="run a config over a grid of values; one results directory per point")
+    sweep.add_argument("config", help="a YAML file (see configs/ and docs/configs.md)")
+    sweep.add_argument("--grid", action="append", required=True, metavar="KEY=[V1,V2,...]",
+                       help="config values to sweep (repeat for a product), e.g. --grid transfer.pts.beta=[0.1,0.5]")
+    for sub in (run, reproduce, sweep):
         sub.add_argument("--profile", default=None, help="a profile of the config (quick, the default, or paper)")
         sub.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                          help="override a config value, e.g. --set trials=5 --set target.episodes=50")
-        sub.add_argument("--out", default=None, help="results directory (default results/<experiment>-<profile>)")
+        sub.add_argument("--out", default=None, help="results directory (default results/<experiment>-<profile>; "
+                         "a sweep's results/sweep-<experiment>-<profile>)")
         sub.add_argument("--force", action="store_true", help="replace an existing results directory of this tool "
                          "(once the new run has saved its first checkpoint)")
         sub.add_argument("--quiet", action="store_true", help="no progress bar")
     resume = verbs.add_parser("resume", parents=[common], help="finish an interrupted run from its checkpoints")
     resume.add_argument("dir")
     resume.add_argument("--quiet", action="store_true")
+    for sub in (run, reproduce, resume, sweep):
+        sub.add_argument("--executor", choices=EXECUTORS, default="local",
+                         help="local (in-process, the default) or ray (Ray tasks; needs the ray extra)")
+        sub.add_argument("--address", default=None, help="join this Ray cluster (default RAY_ADDRESS, else a local Ray)")
+        sub.add_argument("--trials-per-task", type=int, default=None, metavar="N",
+                         help="split each run's trials into tasks of N trials (default: one task per run)")
     report = verbs.add_parser("report", parents=[common],
                               help="(re)write stats.csv, the figures and REPORT.md of a results directory")
     report.add_argument("dir")
@@ -77,15 +94,15 @@ class _Progress:
             self.bar.close()
 
 
-def _execute(experiment, quiet: bool, fresh: bool) -> Path:
+def _execute(experiment, args, fresh: bool) -> Path:
     from pts_torchrl.analysis.report import write_report
 
     if fresh:
         experiment.write_header()
-    progress = _Progress(experiment.total_episodes, experiment.finished_episodes(), quiet, experiment.cfg.experiment)
+    progress = _Progress(experiment.total_episodes, experiment.finished_episodes(), args.quiet, experiment.cfg.experiment)
     experiment.progress = progress
     try:
-        experiment.run()
+        _executor(args).run([experiment])
     finally:
         progress.close()
     return write_report(experiment.out_dir)
@@ -96,6 +113,7 @@ class _Where:
 
     out: Path | None = None
     fresh = None  # the FreshResults of a new run, until it has swapped its directory in
+    again: str | None = None  # how to continue, where it is not `resume`
 
 
 def _run_config(path: Path, args, where: _Where) -> Path:
@@ -111,13 +129,13 @@ def _run_config(path: Path, args, where: _Where) -> Path:
         where.fresh = fresh
         experiment.out_dir = fresh.path
         experiment.after_save = lambda: setattr(experiment, "out_dir", fresh.saved())
-        report = _execute(experiment, args.quiet, fresh=True)
+        report = _execute(experiment, args, fresh=True)
     where.fresh = None
     print(f"{cfg.experiment}: results in {out}, report {report}")
     return out
 
 
-def _resume(out: Path, quiet: bool, where: _Where) -> None:
+def _resume(out: Path, args, where: _Where) -> None:
     from pts_torchrl.config import config_to_dict, load_config
     from pts_torchrl.trainers.experiment import Experiment
     from pts_torchrl.trainers.results_dir import DirectoryLock, read_manifest, verify_config
@@ -127,7 +145,7 @@ def _resume(out: Path, quiet: bool, where: _Where) -> None:
     with DirectoryLock(out):
         cfg = load_config(out / "config.yaml")
         verify_config(out, config_to_dict(cfg))
-        report = _execute(Experiment(cfg, out), quiet, fresh=False)
+        report = _execute(Experiment(cfg, out), args, fresh=False)
     print(f"resumed {out}, report {report}")
 
 
@@ -142,6 +160,8 @@ def _report(out: Path) -> None:
 
 
 def _dispatch(args, where: _Where) -> None:
+    if args.verb != "report":
+        _check_executor(args)
     if args.verb == "run":
         _run_config(Path(args.config), args, where)
     elif args.verb == "reproduce":
@@ -152,7 +172,9 @@ def _dispatch(args, where: _Where) -> None:
                 args.out = str(Path(base_out) / family)
             _run_config(CONFIG_DIR / FAMILY_CONFIGS[family], args, where)
     elif args.verb == "resume":
-        _resume(Path(args.dir), args.quiet, where)
+        _resume(Path(args.dir), args, where)
+    elif args.verb == "sweep":
+        _sweep(args, where)
     else:
         _report(Path(args.dir))
 
@@ -169,6 +191,8 @@ def _interrupted(where: _Where, error: KeyboardInterrupt) -> int:
     name = "terminated (SIGTERM)" if isinstance(error, _Terminated) else "interrupted"
     if where.out is None:
         hint = "nothing was written"
+    elif where.again is not None:
+        hint = where.again
     elif where.fresh is not None and not where.fresh.swapped:
         hint = f"stopped before the first checkpoint: {where.out} is as it was; run the command again to start over"
     else:
@@ -184,10 +208,59 @@ def _user_caused(error: BaseException) -> bool:
             or (isinstance(error, RuntimeError) and "alloc" in str(error).lower()))
 
 
+def _sweep(args, where: _Where) -> None:
+    from pts_torchrl.config import load_config
+    from pts_torchrl.executors import sweep
+    from pts_torchrl.trainers.results_dir import DirectoryLock
+
+    config, grid = Path(args.config), sweep.parse_grid(args.grid)
+    base = load_config(config, args.profile, args.overrides)
+    out = Path(args.out) if args.out else Path("results") / f"sweep-{base.experiment}-{base.profile or 'base'}"
+    points = sweep.plan_points(config, grid, args.profile, args.overrides, out)
+    if args.force:
+        sweep.clear_sweep_dir(out)
+    where.out, where.again = out, "run the same sweep command again: it finishes only what is missing"
+    with DirectoryLock(out):
+        experiments = sweep.prepare(points)
+        progress = _Progress(sum(e.total_episodes for e in experiments),
+                             sum(e.finished_episodes() for e in experiments), args.quiet, f"sweep {base.experiment}")
+        for experiment in experiments:
+            experiment.progress = progress
+        try:
+            summary = sweep.run_sweep(points, grid, out, _executor(args))
+        finally:
+            progress.close()
+    print(f"sweep of {len(points)} points: results in {out}, summary {summary}")
+
+
+def _check_executor(args) -> None:
+    if args.trials_per_task is not None and args.trials_per_task < 1:
+        raise UserError(f"--trials-per-task must be a positive number of trials, got {args.trials_per_task}")
+    if args.address is not None and args.executor != "ray":
+        raise UserError("--address joins a Ray cluster; pass it with --executor ray")
+    if args.executor == "ray":
+        from pts_torchrl.executors.ray_executor import ray_module
+
+        try:
+            ray_module()
+        except ImportError as error:
+            raise UserError(str(error)) from error
+
+
+def _executor(args):
+    """The executor of the command line, made on first use (a Ray executor starts or joins Ray)."""
+    from pts_torchrl.executors import make_executor
+
+    if getattr(args, "executor_", None) is None:
+        args.executor_ = make_executor(args.executor, address=args.address, trials_per_task=args.trials_per_task)
+    return args.executor_
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     where = _Where()
-    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    in_main_thread = threading.current_thread() is threading.main_thread()  # signal handlers only there
+    previous = signal.signal(signal.SIGTERM, _on_sigterm) if in_main_thread else None
     try:
         _dispatch(args, where)
     except KeyboardInterrupt as error:
@@ -205,7 +278,10 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 1
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        if in_main_thread:
+            signal.signal(signal.SIGTERM, previous)
+        if getattr(args, "executor_", None) is not None:
+            args.executor_.close()
     return 0
 
 
