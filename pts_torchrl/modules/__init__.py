@@ -7,7 +7,8 @@ from pts_torchrl.modules.linear_q import LinearQ
 from pts_torchrl.modules.mappings import InterTaskMapping, identity_mapping, mountain_car_3d_to_2d, select_dims
 from pts_torchrl.modules.mlp_q import BatchedMLPQ
 from pts_torchrl.modules.policy_reuse import PolicyReuse
-from pts_torchrl.modules.shaping import PolicyTransferShaping, StatePotentialShaping, cart_pole_angle_potential
+from pts_torchrl.modules.shaping import (ModulePotential, NeuralTransferShaping, PolicyTransferShaping, StatePotentialShaping,
+                                       TransferShaping, cart_pole_angle_potential)
 from pts_torchrl.modules.source_policy import CallableSourcePolicy, GreedySourcePolicy
 from pts_torchrl.modules.tabular import TabularEncoder
 from pts_torchrl.modules.tile_coder import TileCoder, tile_indices, tiling_offsets

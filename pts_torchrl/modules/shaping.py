@@ -1,11 +1,14 @@
 """Policy Transfer using reward Shaping (PTS; Brys, Harutyunyan, Taylor & Nowe 2015)."""
 from __future__ import annotations
 
+from typing import Callable, Iterable
+
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torch import nn
 
+from pts_torchrl.learners.semi_gradient import SemiGradientTD
 from pts_torchrl.learners.td_lambda import TDLambda
 from pts_torchrl.modules.linear_q import LinearQ
 from pts_torchrl.modules.mappings import InterTaskMapping
@@ -13,58 +16,44 @@ from pts_torchrl.modules.source_policy import SourcePolicy
 from pts_torchrl.modules.transition import Transition
 
 
-class PolicyTransferShaping(TensorDictModuleBase):
-    """Dynamic potential-based shaping that expresses a transferred policy (Harutyunyan et al. 2015).
+class TransferShaping(TensorDictModuleBase):
+    """PTS with any potential head Phi and its learner: the one implementation of F (Brys et al. 2015).
 
     The secondary reward is the source policy's agreement with the target action, averaged over the
     state-mapping alternatives (all of them, whatever PPR's sampling probabilities),
-    ``R_pi(s, a) = mean_i pi_src(chi_S,i(s), chi_A(a))``. A secondary value function Phi
-    (a :class:`LinearQ` over the learner's features, starting at 0) is learned on-policy by
-    SARSA(lambda) with step size ``beta`` on ``-R_pi``; the learner receives
+    ``R_pi(s, a) = mean_i pi_src(chi_S,i(s), chi_A(a))``. Phi is learned on-policy by SARSA on
+    ``-R_pi`` and the learner receives (Harutyunyan et al. 2015)
 
         ``F = gamma Phi_{t+1}(s', a') - Phi_t(s, a)``  (``F = -Phi_t(s, a)`` at a terminal ``s'``),
 
-    which equals ``R_pi`` in expectation once Phi has converged. Tabular Q-learning on ``r + F`` then converges towards
-    the optimal values of ``r + R_pi``: acting on Q alone (the paper's choice, the default) follows the
-    advice and is *not* policy invariant; acting on ``Q + Phi`` (``corrected_selection`` in the trainer)
-    recovers the unshaped SARSA policy (tests/transfer/test_transfer_invariance.py; Behboudian et al.
-    2022). Order of one step: read ``Phi_t(s, a)``; update Phi
-    on ``(s, a, -R_pi, s', a')``; compute F with the updated Phi. ``static=True`` uses the fixed
-    potential ``Phi = R_pi`` (the paper's Eq. 2). The Q head of the learner can be anything: only the
-    features, actions and observations of the transition are read. With ``encoder`` (e.g. a
-    :class:`TileCoder`) Phi reads its own features ``encoder.indices(observation)`` and ignores the
-    transition's: the way to put PTS beside a Q head without features, such as a neural Q.
+    which equals ``R_pi`` in expectation once Phi has converged. Order of one step: read
+    ``Phi_t(s, a)``; update Phi on ``(s, a, -R_pi, s', a')``; compute F with the updated Phi.
+    ``static=True`` uses the fixed potential ``Phi = R_pi`` (the paper's Eq. 2). The online trainer
+    (:meth:`shaping_reward`), the tensordict ``forward`` and :class:`~pts_torchrl.transforms.PTSTransform`
+    all call :meth:`shaping`.
 
-    In a tensordict: reads ``"features"``, ``"action"``, ``"observation"``, ``("next", "features")``,
-    ``("next", "action")``, ``("next", "observation")``, ``("next", "terminated")``,
-    ``("next", "done")``; writes ``("next", "shaping")``.
-
-    Example:
-        >>> import torch
-        >>> from pts_torchrl.modules import CallableSourcePolicy, identity_mapping
-        >>> source = CallableSourcePolicy(lambda obs: torch.tensor([[0.0, 1.0]]).expand(obs.shape[0], 2), 2)
-        >>> pts = PolicyTransferShaping(source, identity_mapping(2), batch_size=1, n_features=4, n_active=1,
-        ...                             beta=0.5, gamma=1.0, lmbda=0.0)
-        >>> x, obs, no = torch.tensor([[0]]), torch.zeros(1, 1), torch.tensor([False])
-        >>> pts.shaping(x, torch.tensor([1]), obs, x, torch.tensor([1]), obs, no, no)  # R_pi = 1, Phi(s, 1) = -0.5
-        tensor([-0.5000], dtype=torch.float64)
+    Args:
+        source_policy, mapping: pi_src and the inter-task mapping.
+        phi: a head with ``values(x) -> [B, A]`` and ``value(x, a) -> [B]``.
+        phi_learner: its update, with :class:`~pts_torchrl.learners.TDLambda`'s ``update`` signature.
+        gamma: the discount. static: the fixed potential ``R_pi`` (``phi`` and ``phi_learner`` unused).
+        phi_reads: what Phi reads, ``"features"`` (the learner's), ``"observation"`` or ``"encoder"``
+            (``encoder.indices(observation)``).
     """
 
-    def __init__(self, source_policy: SourcePolicy, mapping: InterTaskMapping, batch_size: int, n_features: int,
-                 n_active: int, beta: float, gamma: float, lmbda: float, trace_threshold: float = 1e-3,
-                 static: bool = False, *, encoder: nn.Module | None = None, dtype: torch.dtype = torch.float32,
-                 device: torch.device | str | None = None) -> None:
+    def __init__(self, source_policy: SourcePolicy, mapping: InterTaskMapping, phi: nn.Module, phi_learner: nn.Module,
+                 gamma: float, static: bool = False, *, phi_reads: str = "features",
+                 encoder: nn.Module | None = None) -> None:
         super().__init__()
         if source_policy.n_actions != mapping.n_source_actions:
             raise ValueError(f"the source policy has {source_policy.n_actions} actions, the mapping {mapping.n_source_actions}")
-        if encoder is not None and encoder.n_features != n_features:
-            raise ValueError(f"the encoder has {encoder.n_features} features, Phi was given n_features={n_features}")
+        if phi_reads not in ("features", "observation", "encoder") or (phi_reads == "encoder") != (encoder is not None):
+            raise ValueError(f"phi_reads must be 'features', 'observation' or 'encoder' (with an encoder), got {phi_reads!r}")
         self.source_policy, self.mapping, self.gamma, self.static = source_policy, mapping, gamma, static
-        self.encoder = encoder
-        self.phi = LinearQ(batch_size, mapping.n_target_actions, n_features, n_active, 0.0, dtype=dtype, device=device)
-        self.learner = TDLambda(self.phi, "sarsa_lambda", alpha=beta, gamma=gamma, lmbda=lmbda, trace_threshold=trace_threshold)
-        self.in_keys = ["features", "action", "observation", ("next", "features"), ("next", "action"),
-                        ("next", "observation"), ("next", "terminated"), ("next", "done")]
+        self.phi, self.learner, self.phi_reads, self.encoder = phi, phi_learner, phi_reads, encoder
+        features = [] if phi_reads != "features" or static else ["features", ("next", "features")]
+        self.in_keys = [*features, "action", "observation", ("next", "action"), ("next", "observation"),
+                        ("next", "terminated"), ("next", "done")]
         self.out_keys = [("next", "shaping")]
 
     def secondary_reward(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
@@ -75,16 +64,18 @@ class PolicyTransferShaping(TensorDictModuleBase):
             total = total + self.source_policy.action_weights(state_map(observation)).gather(1, source_action).squeeze(1)
         return total / len(self.mapping.state_maps)
 
-    def phi_features(self, features: torch.Tensor, observation: torch.Tensor) -> torch.Tensor:
-        """Phi's active features: ``encoder.indices(observation)`` with an encoder, else the learner's ``features``."""
-        return features if self.encoder is None else self.encoder.indices(observation)
+    def phi_features(self, features: torch.Tensor | None, observation: torch.Tensor) -> torch.Tensor:
+        """Phi's input: the learner's ``features``, the observation, or ``encoder.indices(observation)``."""
+        if self.phi_reads == "encoder":
+            return self.encoder.indices(observation)
+        return observation if self.phi_reads == "observation" else features
 
-    def potential(self, features: torch.Tensor, observation: torch.Tensor) -> torch.Tensor:
+    def potential(self, features: torch.Tensor | None, observation: torch.Tensor) -> torch.Tensor:
         """``Phi(s, .)`` ``[B, A]`` (what corrected selection adds to Q)."""
         return self.phi.values(self.phi_features(features, observation))
 
-    def shaping(self, features: torch.Tensor, action: torch.Tensor, observation: torch.Tensor,
-                next_features: torch.Tensor, next_action: torch.Tensor, next_observation: torch.Tensor,
+    def shaping(self, features: torch.Tensor | None, action: torch.Tensor, observation: torch.Tensor,
+                next_features: torch.Tensor | None, next_action: torch.Tensor, next_observation: torch.Tensor,
                 terminated: torch.Tensor, done: torch.Tensor, active: torch.Tensor | None = None) -> torch.Tensor:
         """The shaping reward F ``[B]`` of one transition; updates Phi (dynamic PTS)."""
         discount = self.gamma * (~terminated).to(torch.float64)
@@ -102,10 +93,88 @@ class PolicyTransferShaping(TensorDictModuleBase):
         return self.shaping(*transition)
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        tensordict.set(("next", "shaping"), self.shaping(*(tensordict.get(key) for key in self.in_keys[:6]),
-                                                         tensordict.get(("next", "terminated")).reshape(-1),
+        keys = ("features", "action", "observation", ("next", "features"), ("next", "action"), ("next", "observation"))
+        values = [tensordict.get(key) if key in self.in_keys else None for key in keys]
+        tensordict.set(("next", "shaping"), self.shaping(*values, tensordict.get(("next", "terminated")).reshape(-1),
                                                          tensordict.get(("next", "done")).reshape(-1)))
         return tensordict
+
+
+class PolicyTransferShaping(TransferShaping):
+    """The paper's PTS: Phi a :class:`LinearQ` (starting at 0) learned by SARSA(lambda) with step size ``beta``.
+
+    Tabular Q-learning on ``r + F`` converges towards the optimal values of ``r + R_pi``: acting on Q
+    alone (the paper's choice, the default) follows the advice and is *not* policy invariant; acting on
+    ``Q + Phi`` (``corrected_selection`` in the trainer) recovers the unshaped SARSA policy
+    (tests/transfer/test_transfer_invariance.py; Behboudian et al. 2022). The Q head of the learner can
+    be anything: only the features, actions and observations of the transition are read. With
+    ``encoder`` (e.g. a :class:`TileCoder`) Phi reads its own features ``encoder.indices(observation)``
+    and ignores the transition's: the way to put PTS beside a Q head without features, such as a neural Q.
+
+    In a tensordict: reads ``"features"`` (without an encoder), ``"action"``, ``"observation"``,
+    ``("next", "features")`` (without an encoder), ``("next", "action")``, ``("next", "observation")``,
+    ``("next", "terminated")``, ``("next", "done")``; writes ``("next", "shaping")``.
+
+    Example:
+        >>> import torch
+        >>> from pts_torchrl.modules import CallableSourcePolicy, identity_mapping
+        >>> source = CallableSourcePolicy(lambda obs: torch.tensor([[0.0, 1.0]]).expand(obs.shape[0], 2), 2)
+        >>> pts = PolicyTransferShaping(source, identity_mapping(2), batch_size=1, n_features=4, n_active=1,
+        ...                             beta=0.5, gamma=1.0, lmbda=0.0)
+        >>> x, obs, no = torch.tensor([[0]]), torch.zeros(1, 1), torch.tensor([False])
+        >>> pts.shaping(x, torch.tensor([1]), obs, x, torch.tensor([1]), obs, no, no)  # R_pi = 1, Phi(s, 1) = -0.5
+        tensor([-0.5000], dtype=torch.float64)
+    """
+
+    def __init__(self, source_policy: SourcePolicy, mapping: InterTaskMapping, batch_size: int, n_features: int,
+                 n_active: int, beta: float, gamma: float, lmbda: float, trace_threshold: float = 1e-3,
+                 static: bool = False, *, encoder: nn.Module | None = None, dtype: torch.dtype = torch.float32,
+                 device: torch.device | str | None = None) -> None:
+        if encoder is not None and encoder.n_features != n_features:
+            raise ValueError(f"the encoder has {encoder.n_features} features, Phi was given n_features={n_features}")
+        phi = LinearQ(batch_size, mapping.n_target_actions, n_features, n_active, 0.0, dtype=dtype, device=device)
+        learner = TDLambda(phi, "sarsa_lambda", alpha=beta, gamma=gamma, lmbda=lmbda, trace_threshold=trace_threshold)
+        super().__init__(source_policy, mapping, phi, learner, gamma, static,
+                         phi_reads="features" if encoder is None else "encoder", encoder=encoder)
+
+
+class ModulePotential(nn.Module):
+    """Phi as any torch module from observations ``[B, d]`` to values ``[B, A]`` (e.g. an MLP)."""
+
+    def __init__(self, module: nn.Module) -> None:
+        super().__init__()
+        self.module = module
+
+    def values(self, observation: torch.Tensor) -> torch.Tensor:
+        return self.module(observation)
+
+    def value(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        return self.values(observation).gather(-1, action[:, None]).squeeze(-1)
+
+
+class NeuralTransferShaping(TransferShaping):
+    """PTS whose Phi is any torch module over observations, learned by one-step semi-gradient SARSA on ``-R_pi``.
+
+    ``phi <- phi + beta delta grad Phi(s, a)``, ``delta = -R_pi + gamma Phi(s', a') - Phi(s, a)``
+    (:class:`~pts_torchrl.learners.SemiGradientTD`; Sutton & Barto 2018, section 10.1): PTS for
+    observations a tile coder cannot cover. One network serves every copy of the batch; F is
+    :meth:`TransferShaping.shaping`'s. ``optimizer`` defaults to Adam at ``lr=1e-3``.
+
+    Example:
+        >>> import torch
+        >>> from pts_torchrl.modules import CallableSourcePolicy, identity_mapping
+        >>> source = CallableSourcePolicy(lambda obs: torch.tensor([[0.0, 1.0]]).expand(obs.shape[0], 2), 2)
+        >>> pts = NeuralTransferShaping(source, identity_mapping(2), torch.nn.Linear(3, 2), gamma=0.9)
+        >>> no = torch.tensor([False])
+        >>> pts.shaping(None, torch.tensor([1]), torch.zeros(1, 3), None, torch.tensor([0]), torch.ones(1, 3), no, no).shape
+        torch.Size([1])
+    """
+
+    def __init__(self, source_policy: SourcePolicy, mapping: InterTaskMapping, phi: nn.Module, gamma: float, *,
+                 optimizer: Callable[[Iterable[nn.Parameter]], torch.optim.Optimizer] | None = None) -> None:
+        head = ModulePotential(phi)
+        super().__init__(source_policy, mapping, head, SemiGradientTD(head, "sarsa", gamma, optimizer), gamma,
+                         phi_reads="observation")
 
 
 class StatePotentialShaping(TensorDictModuleBase):
