@@ -1,0 +1,143 @@
+"""PTS (Brys et al. 2015) as a TorchRL ``Transform`` over collected trajectories: the online F, once, in order."""
+from __future__ import annotations
+
+from typing import Callable
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.utils import NestedKey
+from torchrl.envs.transforms import Transform
+
+from pts_torchrl.modules.shaping import TransferShaping
+
+
+class PTSTransform(Transform):
+    """Adds the PTS reward F of :class:`~pts_torchrl.modules.TransferShaping` to collected trajectories.
+
+    Use it as the collector's postproc, ``Collector(env, policy, ..., postproc=PTSTransform(pts))``:
+    each batch ``[*B, T]`` (last dimension time, any leading shape, unbatched included) is shaped in
+    time order with ``pts.shaping`` -- the function the online trainer calls, so F is the online
+    paper's, each transition once. F of step t needs ``a'``, the action of step t + 1, so the last
+    step of every batch is held back and released, shaped, at the head of the next batch: the first
+    batch comes out one step shorter, later ones keep ``T``. At a truncated step the collector never
+    acts at ``s'``: ``a'`` comes from ``("next", "action")`` when the batch has it, else from
+    ``policy`` (the collector's actor) run on ``s'``. With a per-copy Phi (a :class:`LinearQ`) the
+    flattened leading shape is the number of copies.
+
+    Writes ``reward_key`` = ``r + F`` in the reward's own shape and dtype, the unshaped reward under
+    ``unshaped_key`` and F (float64, the reward's shape) under ``shaping_key``.
+
+    It cannot shape shuffled or re-sampled data (replay-buffer samples, F would be computed again and
+    Phi updated twice): a batch whose ``("next", "observation")`` at a step that is not done differs
+    from the next step's ``"observation"`` is refused, and so is a ``TransformedEnv`` or replay-buffer
+    container (the env transform never sees ``a'``).
+
+    Example:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from pts_torchrl.modules import CallableSourcePolicy, PolicyTransferShaping, TileCoder, identity_mapping
+        >>> coder = TileCoder(1, 2, [(0.0, 1.0)])
+        >>> source = CallableSourcePolicy(lambda obs: torch.tensor([[0.0, 1.0]]).expand(obs.shape[0], 2), 2)
+        >>> pts = PTSTransform(PolicyTransferShaping(source, identity_mapping(2), 1, coder.n_features, 1, 0.5, 1.0,
+        ...                                          0.0, encoder=coder))
+        >>> obs, no = torch.tensor([[0.2], [0.2], [0.7]]), torch.zeros(3, 1, dtype=torch.bool)
+        >>> batch = TensorDict({"observation": obs, "action": torch.tensor([1, 1, 0]), "next": {"observation": obs.roll(-1, 0),
+        ...                     "reward": torch.ones(3, 1), "terminated": no, "done": no}}, batch_size=[3])
+        >>> out = pts(batch)  # the third step waits for the next batch's first action
+        >>> out.batch_size, out["next", "reward"].squeeze(-1).tolist()
+        (torch.Size([2]), [0.5, 1.5])
+    """
+
+    def __init__(self, shaping: TransferShaping, *, policy: Callable[[TensorDictBase], TensorDictBase] | None = None,
+                 observation_key: NestedKey = "observation", action_key: NestedKey = "action",
+                 reward_key: NestedKey = ("next", "reward"), unshaped_key: NestedKey = ("next", "unshaped_reward"),
+                 shaping_key: NestedKey = ("next", "shaping")) -> None:
+        features = ["features", ("next", "features")] if "features" in shaping.in_keys else []
+        in_keys = [observation_key, action_key, ("next", observation_key), reward_key, ("next", "terminated"),
+                   ("next", "done"), *features]
+        super().__init__(in_keys=in_keys, out_keys=[reward_key, unshaped_key, shaping_key])
+        self.shaping, self.policy = shaping, policy
+        self.observation_key, self.action_key = observation_key, action_key
+        self.reward_key, self.unshaped_key, self.shaping_key = reward_key, unshaped_key, shaping_key
+        self.pending: TensorDictBase | None = None
+
+    def set_container(self, container) -> None:
+        raise RuntimeError("PTSTransform shapes whole trajectories in time order and cannot sit in a TransformedEnv "
+                           "or a replay buffer: pass it as the collector's postproc, Collector(..., postproc=pts)")
+
+    def reset_trajectories(self) -> None:
+        """Drop the held-back step (a new, unrelated stream of batches follows)."""
+        self.pending = None
+
+    def _check(self, tensordict: TensorDictBase) -> None:
+        if tensordict.batch_dims < 1:
+            raise ValueError("PTSTransform needs a batch whose last dimension is time, [*B, T]")
+        keys = tensordict.keys(include_nested=True)
+        for key in self.in_keys:
+            if key not in keys:
+                raise KeyError(f"PTSTransform needs {key!r} in every step of the batch; it is missing")
+
+    def _action_index(self, action: torch.Tensor, batch: torch.Size) -> torch.Tensor:
+        """Actions as indices ``batch``: from indices, ``[..., 1]`` indices or one-hot ``[..., A]``."""
+        n_actions = self.shaping.mapping.n_target_actions
+        if action.shape == batch:
+            return action.long()
+        if action.shape == (*batch, 1) and n_actions != 1:
+            return action.squeeze(-1).long()
+        if action.shape == (*batch, n_actions):
+            return action.argmax(-1)
+        raise ValueError(f"actions must be indices {list(batch)} or one-hot {[*batch, n_actions]}, got {list(action.shape)}")
+
+    def _next_actions(self, steps: TensorDictBase, action: torch.Tensor, done: torch.Tensor,
+                      terminated: torch.Tensor) -> torch.Tensor:
+        """``a'`` ``[N, T - 1]``: the next step's action, or at a truncation ``("next", action)`` / the policy's."""
+        head = steps[:, :-1]
+        if ("next", self.action_key) in steps.keys(include_nested=True):
+            return self._action_index(head.get(("next", self.action_key)), head.batch_size)
+        next_action = action[:, 1:].clone()
+        truncated = (done & ~terminated)[:, :-1]
+        if bool(truncated.any()):
+            if self.policy is None:
+                raise KeyError(f"a step is truncated and a' at its s' is unknown: give the batch ('next', "
+                               f"{self.action_key!r}) or PTSTransform(policy=<the collector's actor>)")
+            chosen = self.policy(head[truncated].get("next").clone())
+            next_action[truncated] = self._action_index(chosen.get(self.action_key), chosen.batch_size)
+        return next_action
+
+    @torch.no_grad()
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        self._check(tensordict)
+        lead, length = tensordict.batch_size[:-1], tensordict.batch_size[-1]
+        steps = tensordict.reshape(-1, length)
+        if self.pending is not None:
+            if self.pending.batch_size[0] != steps.batch_size[0]:
+                raise ValueError(f"the batch has {steps.batch_size[0]} copies, the held-back step "
+                                 f"{self.pending.batch_size[0]}: one PTSTransform per stream of batches")
+            steps = torch.cat([self.pending, steps], dim=1)
+        n, length = steps.batch_size
+        done = steps.get(("next", "done")).reshape(n, length)
+        terminated = steps.get(("next", "terminated")).reshape(n, length)
+        observation, next_observation = steps.get(self.observation_key), steps.get(("next", self.observation_key))
+        continues = ~done[:, :-1]
+        if not torch.equal(next_observation[:, :-1][continues], observation[:, 1:][continues]):
+            raise ValueError("PTSTransform: s' of a step that is not done differs from the next step's s: the batch "
+                             "is not trajectories in time order (a replay-buffer sample?); shape collector batches")
+        action = self._action_index(steps.get(self.action_key), steps.batch_size)
+        next_action = self._next_actions(steps, action, done, terminated)
+        reads_features = "features" in self.in_keys
+        features = steps.get("features") if reads_features else None
+        next_features = steps.get(("next", "features")) if reads_features else None
+        shaping = torch.zeros(n, length - 1, dtype=torch.float64, device=done.device)
+        for t in range(length - 1):
+            shaping[:, t] = self.shaping.shaping(
+                None if features is None else features[:, t], action[:, t], observation[:, t],
+                None if next_features is None else next_features[:, t], next_action[:, t], next_observation[:, t],
+                terminated[:, t], done[:, t])
+        self.pending = steps[:, -1:].clone()
+        out = steps[:, :-1].clone()
+        reward = out.get(self.reward_key)
+        shaping = shaping.reshape(reward.shape)
+        out.set(self.unshaped_key, reward)
+        out.set(self.shaping_key, shaping)
+        out.set(self.reward_key, (reward.to(torch.float64) + shaping).to(reward.dtype))
+        return out.reshape(*lead, length - 1)
