@@ -5,6 +5,8 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from tensordict.utils import NestedKey
+from torchrl.data import Categorical, Composite, OneHot
+from torchrl.envs.utils import ExplorationType, exploration_type
 
 #: Slots of the per-step uniform draws ``[B, N_DRAWS]`` (docs/architecture.md, "random draws").
 U_REUSE, U_CHI, U_RHO, U_EXPLORE, U_ACTION, U_TIE = range(6)
@@ -43,20 +45,92 @@ def epsilon_greedy(action_value: torch.Tensor, draws: torch.Tensor, epsilon: flo
     return action, is_greedy(action_value, action)
 
 
-class EpsilonGreedy(TensorDictModuleBase):
-    """Epsilon-greedy exploration following TorchRL's ``EGreedyModule`` conventions, batched over trials.
+def uniform_draws(n: int, generator: torch.Generator | None, device: torch.device) -> torch.Tensor:
+    """Draws ``[n, N_DRAWS]`` float64 on ``device``, from ``generator`` (on its own device) when one is given."""
+    if generator is None:
+        return torch.rand((n, N_DRAWS), dtype=torch.float64, device=device)
+    return torch.rand((n, N_DRAWS), generator=generator, dtype=torch.float64, device=generator.device).to(device)
 
-    Reads ``"action_value"`` ``[B, A]`` and writes ``"action"`` ``[B]`` and ``"greedy"`` ``[B]`` (whether
-    the action maximises Q; Watkins' Q(lambda) cuts its traces when it does not). Uniform draws are read
-    from ``draws_key`` when present (so two implementations can share random numbers), else drawn from
-    ``generator``.
+
+class Exploration(TensorDictModuleBase):
+    """What :class:`EpsilonGreedy` and :class:`~pts_torchrl.modules.PolicyReuse` share: ``EGreedyModule``'s conventions.
+
+    ``forward`` reads ``action_value`` ``[*B, A]`` (any batch shape, unbatched included) and writes the
+    action in ``spec``'s encoding (one-hot for ``OneHot``, an index otherwise; an index without a
+    spec) and ``greedy``. Under ``set_exploration_type`` other than ``RANDOM`` the action is the argmax
+    of Q (first maximiser), without exploration or reuse. Draws are read from ``draws_key`` when present
+    (the paper path's shared draws) and otherwise made on the input's device. ``epsilon`` anneals
+    linearly to ``eps_end`` over ``annealing_num_steps`` calls of :meth:`step`, as in ``EGreedyModule``.
+    Subclasses define ``select(action_value [N, A], observation [N, ...], draws [N, N_DRAWS])``.
+    """
+
+    def __init__(self, epsilon: float, eps_end: float | None, annealing_num_steps: int, spec, keys: dict,
+                 generator: torch.Generator | None, device, persistent: bool) -> None:
+        super().__init__()
+        for name, value in (("epsilon", epsilon), ("eps_end", epsilon if eps_end is None else eps_end)):
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"{type(self).__name__} {name} must lie in [0, 1], got {value}")
+        if annealing_num_steps < 1:
+            raise ValueError(f"annealing_num_steps must be >= 1, got {annealing_num_steps}")
+        if isinstance(spec, Composite):
+            spec = spec[keys["action_key"]]
+        if spec is not None and not isinstance(spec, (OneHot, Categorical)):
+            raise TypeError(f"the action spec must be OneHot or Categorical (discrete actions), got {type(spec).__name__}")
+        self.spec, self.keys, self.generator = spec, keys, generator
+        self.eps_init, self.eps_end = epsilon, epsilon if eps_end is None else eps_end
+        self.annealing_num_steps = annealing_num_steps
+        self.register_buffer("epsilon", torch.tensor(float(epsilon), dtype=torch.float64, device=device),
+                             persistent=persistent)
+        self.out_keys = [keys["action_key"], keys["greedy_key"]]
+
+    def step(self, frames: int = 1) -> None:
+        """``epsilon <- max(eps_end, epsilon - (eps_init - eps_end) / annealing_num_steps)``, ``frames`` times."""
+        decrement = (self.eps_init - self.eps_end) / self.annealing_num_steps
+        self.epsilon.copy_((self.epsilon - frames * decrement).clamp(min=self.eps_end))
+
+    def encode(self, action: torch.Tensor) -> torch.Tensor:
+        """Actions ``[*B]`` in the spec's encoding."""
+        if isinstance(self.spec, OneHot):
+            return torch.nn.functional.one_hot(action, self.spec.space.n).to(self.spec.dtype)
+        return action if self.spec is None else action.to(self.spec.dtype)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        keys = self.keys
+        action_value = tensordict.get(keys["action_value_key"])
+        batch, n_actions = action_value.shape[:-1], action_value.shape[-1]
+        if self.spec is not None and self.spec.space.n != n_actions:
+            raise ValueError(f"the action spec has {self.spec.space.n} actions, action_value has {n_actions}")
+        flat = action_value.reshape(-1, n_actions)
+        if exploration_type() in (ExplorationType.RANDOM, None):
+            draws = tensordict.get(keys["draws_key"], None)
+            draws = uniform_draws(flat.shape[0], self.generator, flat.device) if draws is None else draws.reshape(-1, N_DRAWS)
+            observation = tensordict.get(keys["observation_key"]) if "observation_key" in keys else None
+            if observation is not None:
+                observation = observation.reshape(flat.shape[0], *observation.shape[len(batch):])
+            action, greedy = self.select(flat, observation, draws)
+        else:
+            action = flat.argmax(-1)
+            greedy = torch.ones_like(action, dtype=torch.bool)
+        tensordict.set(keys["action_key"], self.encode(action.reshape(batch)))
+        tensordict.set(keys["greedy_key"], greedy.reshape(batch))
+        return tensordict
+
+
+class EpsilonGreedy(Exploration):
+    """Epsilon-greedy exploration, a drop-in for TorchRL's ``EGreedyModule`` that reads Q instead of an action.
+
+    Reads ``"action_value"`` ``[*B, A]`` and writes ``"action"`` and ``"greedy"`` ``[*B]`` (whether the
+    action maximises Q; Watkins' Q(lambda) cuts its traces when it does not). The paper path calls
+    :meth:`select` with its shared draws; ``forward`` follows :class:`Exploration`.
 
     Args:
-        epsilon: exploration probability, a registered buffer.
+        epsilon: exploration probability (the start of the annealing), a registered buffer.
 
     Keyword Args:
+        eps_end, annealing_num_steps: linear annealing by :meth:`step` (``eps_end=None``: constant).
+        spec: the action spec (``OneHot`` or ``Categorical``, or a ``Composite`` holding ``action_key``).
         action_value_key, action_key, greedy_key, draws_key: tensordict keys.
-        generator: the torch.Generator used when no draws are given.
+        generator: the torch.Generator used when no draws are given. device: of the buffers.
 
     Example:
         >>> import torch
@@ -71,6 +145,9 @@ class EpsilonGreedy(TensorDictModuleBase):
         self,
         epsilon: float,
         *,
+        eps_end: float | None = None,
+        annealing_num_steps: int = 1000,
+        spec=None,
         action_value_key: NestedKey = "action_value",
         action_key: NestedKey = "action",
         greedy_key: NestedKey = "greedy",
@@ -78,30 +155,14 @@ class EpsilonGreedy(TensorDictModuleBase):
         generator: torch.Generator | None = None,
         device: torch.device | str | None = None,
     ) -> None:
-        super().__init__()
-        if not 0.0 <= epsilon <= 1.0:
-            raise ValueError(f"epsilon must lie in [0, 1], got {epsilon}")
-        self.action_value_key, self.action_key, self.greedy_key, self.draws_key = (
-            action_value_key, action_key, greedy_key, draws_key,
-        )
+        keys = dict(action_value_key=action_value_key, action_key=action_key, greedy_key=greedy_key, draws_key=draws_key)
+        super().__init__(epsilon, eps_end, annealing_num_steps, spec, keys, generator, device, persistent=True)
         self.in_keys = [action_value_key]
-        self.out_keys = [action_key, greedy_key]
-        self.generator = generator
-        self.register_buffer("epsilon", torch.tensor(float(epsilon), dtype=torch.float64, device=device))
 
-    def select(self, action_value: torch.Tensor, observation: torch.Tensor, draws: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def select(self, action_value: torch.Tensor, observation: torch.Tensor | None,
+               draws: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Action and greedy flag ``[B]`` (the behaviour interface shared with :class:`PolicyReuse`)."""
         return epsilon_greedy(action_value, draws, self.epsilon)
 
     def end_episodes(self, mask: torch.Tensor) -> None:
         """Nothing to anneal at an episode's end (epsilon is constant in the paper)."""
-
-    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        action_value = tensordict.get(self.action_value_key)
-        draws = tensordict.get(self.draws_key, None)
-        if draws is None:
-            draws = torch.rand((action_value.shape[0], N_DRAWS), generator=self.generator, dtype=torch.float64)
-        action, greedy = epsilon_greedy(action_value, draws, self.epsilon)
-        tensordict.set(self.action_key, action)
-        tensordict.set(self.greedy_key, greedy)
-        return tensordict

@@ -3,20 +3,23 @@ from __future__ import annotations
 
 import torch
 from tensordict import TensorDictBase
-from tensordict.nn import TensorDictModuleBase
 from tensordict.utils import NestedKey
 
-from pts_torchrl.modules.egreedy import N_DRAWS, U_CHI, U_REUSE, U_RHO, U_TIE, epsilon_greedy, is_greedy
+from pts_torchrl.modules.egreedy import U_CHI, U_REUSE, U_RHO, U_TIE, Exploration, epsilon_greedy, is_greedy
 from pts_torchrl.modules.mappings import InterTaskMapping
 from pts_torchrl.modules.source_policy import SourcePolicy
 
 
-class PolicyReuse(TensorDictModuleBase):
+class PolicyReuse(Exploration):
     """With probability psi take the mapped source action ``rho_A(pi_src(chi_S(s)))``, else epsilon-greedy.
 
-    psi (a buffer ``[B]``, one per trial) starts at ``psi`` and is multiplied by ``decay`` at the end
-    of every episode of that trial (:meth:`end_episodes`). Ambiguous mappings are sampled. The
-    ``"greedy"`` output is whether the action maximises Q, so Watkins' Q(lambda) cuts its traces
+    Probabilistic policy reuse (Fernandez & Veloso 2006), a drop-in for TorchRL's ``EGreedyModule``
+    (:class:`~pts_torchrl.modules.egreedy.Exploration`: action spec, exploration type, any batch
+    shape, draws on the input's device, epsilon annealed by :meth:`step`). psi is a buffer: ``[B]``
+    (one per trial, the paper path) with ``batch_size``, else one scalar. It is multiplied by
+    ``decay`` at the end of every episode: :meth:`end_episodes` (the paper path, per trial) or
+    :meth:`anneal` on a collected batch (reads ``("next", "done")``). Ambiguous mappings are sampled.
+    The ``"greedy"`` output is whether the action maximises Q, so Watkins' Q(lambda) cuts its traces
     after a reused action that is not greedy.
 
     Example:
@@ -35,21 +38,27 @@ class PolicyReuse(TensorDictModuleBase):
         self,
         source_policy: SourcePolicy,
         mapping: InterTaskMapping,
-        batch_size: int,
-        epsilon: float,
+        batch_size: int | None = None,
+        epsilon: float = 0.0,
         psi: float = 1.0,
         decay: float = 0.99,
         *,
+        eps_end: float | None = None,
+        annealing_num_steps: int = 1000,
+        spec=None,
         action_value_key: NestedKey = "action_value",
         observation_key: NestedKey = "observation",
         action_key: NestedKey = "action",
         greedy_key: NestedKey = "greedy",
         draws_key: NestedKey = "draws",
+        done_key: NestedKey = ("next", "done"),
         generator: torch.Generator | None = None,
         device: torch.device | str | None = None,
     ) -> None:
-        super().__init__()
-        for name, value in (("epsilon", epsilon), ("psi", psi), ("decay", decay)):
+        keys = dict(action_value_key=action_value_key, observation_key=observation_key, action_key=action_key,
+                    greedy_key=greedy_key, draws_key=draws_key)
+        super().__init__(epsilon, eps_end, annealing_num_steps, spec, keys, generator, device, persistent=False)
+        for name, value in (("psi", psi), ("decay", decay)):
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"PolicyReuse {name} must lie in [0, 1], got {value}")
         if source_policy.n_actions != mapping.n_source_actions:
@@ -57,12 +66,10 @@ class PolicyReuse(TensorDictModuleBase):
                 f"the source policy has {source_policy.n_actions} actions but the mapping's rho_A maps "
                 f"{mapping.n_source_actions}"
             )
-        self.source_policy, self.mapping, self.epsilon, self.decay = source_policy, mapping, epsilon, decay
-        self.keys = (action_value_key, observation_key, action_key, greedy_key, draws_key)
+        self.source_policy, self.mapping, self.decay, self.done_key = source_policy, mapping, decay, done_key
         self.in_keys = [action_value_key, observation_key]
-        self.out_keys = [action_key, greedy_key]
-        self.generator = generator
-        self.register_buffer("psi", torch.full((batch_size,), float(psi), dtype=torch.float64, device=device))
+        shape = () if batch_size is None else (batch_size,)
+        self.register_buffer("psi", torch.full(shape, float(psi), dtype=torch.float64, device=device))
 
     def reused_action(self, observation: torch.Tensor, draws: torch.Tensor) -> torch.Tensor:
         """``rho_A(pi_src(chi_S(s)))`` ``[B]`` with the mappings sampled from ``draws``."""
@@ -72,22 +79,23 @@ class PolicyReuse(TensorDictModuleBase):
 
     def select(self, action_value: torch.Tensor, observation: torch.Tensor, draws: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Action ``[B]`` and greedy flag ``[B]`` from Q ``[B, A]``, observations and draws ``[B, 6]``."""
+        if self.psi.ndim and self.psi.shape[0] != action_value.shape[0]:
+            raise ValueError(f"PolicyReuse holds psi for {self.psi.shape[0]} trials, got a batch of "
+                             f"{action_value.shape[0]}; leave batch_size=None for one psi shared by any batch")
         action, _ = epsilon_greedy(action_value, draws, self.epsilon)
         reuse = draws[:, U_REUSE] < self.psi
         action = torch.where(reuse, self.reused_action(observation, draws), action)
         return action, is_greedy(action_value, action)
 
     def end_episodes(self, mask: torch.Tensor) -> None:
-        """``psi <- psi * decay`` for the trials whose episode ended (``mask`` ``[B]``)."""
-        self.psi.copy_(torch.where(mask, self.psi * self.decay, self.psi))
+        """``psi <- psi * decay`` once per ended episode (``mask`` ``[B]``): per trial, or all for a scalar psi."""
+        if self.psi.ndim:
+            self.psi.copy_(torch.where(mask, self.psi * self.decay, self.psi))
+        else:
+            self.psi.mul_(self.decay ** int(mask.sum()))
 
-    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        action_value_key, observation_key, action_key, greedy_key, draws_key = self.keys
-        action_value = tensordict.get(action_value_key)
-        draws = tensordict.get(draws_key, None)
-        if draws is None:
-            draws = torch.rand((action_value.shape[0], N_DRAWS), generator=self.generator, dtype=torch.float64)
-        action, greedy = self.select(action_value, tensordict.get(observation_key), draws)
-        tensordict.set(action_key, action)
-        tensordict.set(greedy_key, greedy)
-        return tensordict
+    def anneal(self, batch: TensorDictBase) -> None:
+        """:meth:`end_episodes` for every episode that ended in a collected ``batch`` ``[*B, T]`` (``done_key``)."""
+        done = batch.get(self.done_key).reshape(batch.batch_size).to(torch.float64)
+        ended = done.reshape(self.psi.shape[0], -1).sum(-1) if self.psi.ndim else done.sum()
+        self.psi.mul_(self.decay ** ended)
