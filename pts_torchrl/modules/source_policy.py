@@ -11,8 +11,24 @@ from pts_torchrl.modules.linear_q import LinearQ
 from pts_torchrl.modules.tile_coder import TileCoder
 
 
-class GreedySourcePolicy(nn.Module):
+class GreedyPolicy(nn.Module):
     """pi_src(s, a) = 1 if ``a`` maximises the source Q at ``s`` (every tied action counts), else 0.
+
+    Subclasses give ``n_actions`` and ``action_values(source_observation) -> [B, A_src]``.
+    """
+
+    def action_weights(self, source_observation: torch.Tensor) -> torch.Tensor:
+        """``pi_src(s, .)`` ``[B, A_src]``: 1 for every greedy action, else 0."""
+        values = self.action_values(source_observation)
+        return (values == values.max(-1, keepdim=True).values).to(torch.float64)
+
+    def sample(self, source_observation: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+        """The greedy source action ``[B]``, ties broken uniformly by the uniforms ``u``."""
+        return greedy_action(self.action_values(source_observation), u)
+
+
+class GreedySourcePolicy(GreedyPolicy):
+    """The greedy policy of a tile-coded (or tabular) :class:`LinearQ`.
 
     One source Q per trial (the source task is relearned in every trial, Brys et al. 2015 section 4).
 
@@ -35,15 +51,6 @@ class GreedySourcePolicy(nn.Module):
 
     def action_values(self, source_observation: torch.Tensor) -> torch.Tensor:
         return self.q.values(self.coder.indices(source_observation))
-
-    def action_weights(self, source_observation: torch.Tensor) -> torch.Tensor:
-        """``pi_src(s, .)`` ``[B, A_src]``: 1 for every greedy action, else 0."""
-        values = self.action_values(source_observation)
-        return (values == values.max(-1, keepdim=True).values).to(torch.float64)
-
-    def sample(self, source_observation: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
-        """The greedy source action ``[B]``, ties broken uniformly by the uniforms ``u``."""
-        return greedy_action(self.action_values(source_observation), u)
 
 
 class CallableSourcePolicy(nn.Module):
@@ -77,4 +84,4 @@ class CallableSourcePolicy(nn.Module):
         return (u[:, None] >= cumulative).sum(-1).clamp_(max=self.n_actions - 1)
 
 
-SourcePolicy = GreedySourcePolicy | CallableSourcePolicy
+SourcePolicy = GreedyPolicy | CallableSourcePolicy
