@@ -12,7 +12,7 @@ README = Path(__file__).resolve().parent.parent / "README.md"
 def test_the_readme_python_blocks_run_and_learn():
     torch.set_num_threads(1)
     blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
-    assert len(blocks) == 3
+    assert len(blocks) == 4
     namespace: dict = {}
     for block in blocks[:2]:
         exec(compile(block, str(README), "exec"), namespace)
@@ -23,3 +23,7 @@ def test_the_readme_python_blocks_run_and_learn():
     steps, net = namespace["log"].steps, namespace["net"]
     assert steps.shape == (8, 10) and bool((steps > 0).all())
     assert namespace["pts"].phi.weight.any() and all(p.grad is not None for p in net.parameters())
+    exec(compile(blocks[3], str(README), "exec"), namespace)  # PTS and PPR in a TorchRL pipeline
+    batch, ppr = namespace["batch"], namespace["ppr"]
+    assert batch.batch_size == (4, 16) and batch["next", "reward"].shape == (4, 16, 1)
+    assert not torch.equal(batch["next", "reward"], batch["next", "unshaped_reward"]) and float(ppr.psi) < 1.0

@@ -129,3 +129,17 @@ def test_misuse_is_a_clear_error():
         pts(batch[:1])
     with pytest.raises(ValueError, match="last dimension is time"):
         tiny_pts()(batch[:, 0][0])
+
+
+@pytest.mark.parametrize("encoding", ["next_action", "one_hot"])
+def test_given_next_actions_and_one_hot_actions_give_the_same_f(encoding):
+    coder = TileCoder(4, 4, RANGES)
+    batch, online_f = online_trajectory("linear", coder, None)
+    if encoding == "next_action":  # a' of every step given: no policy needed at truncations
+        batch.set(("next", "action"), batch["next", "online_action"])
+        pts = PTSTransform(make_shaping("linear", coder, None))
+    else:
+        batch.set("action", nn.functional.one_hot(batch["action"], 2).to(torch.int64))
+        pts = PTSTransform(make_shaping("linear", coder, None),
+                           policy=lambda td: td.set("action", nn.functional.one_hot(td["online_action"], 2)))
+    assert torch.equal(pts(batch)["next", "shaping"].squeeze(-1), online_f[:, :-1])
