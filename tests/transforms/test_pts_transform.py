@@ -8,6 +8,7 @@ import torch
 from tensordict import TensorDict
 from torch import nn
 from torchrl.collectors import Collector
+from torchrl.data import LazyTensorStorage, ReplayBuffer
 from torchrl.envs import TransformedEnv
 
 from pts_torchrl.envs import CartPoleEnv
@@ -116,6 +117,8 @@ def rollout_batch(max_episode_steps: int = 20) -> TensorDict:
 def test_misuse_is_a_clear_error():
     with pytest.raises(RuntimeError, match="postproc"):
         TransformedEnv(CartPoleEnv(batch_size=2), tiny_pts())
+    with pytest.raises(RuntimeError, match="replay buffer"):
+        ReplayBuffer(storage=LazyTensorStorage(10), transform=tiny_pts())
     batch = rollout_batch()
     with pytest.raises(KeyError, match="'next', 'reward'"):
         tiny_pts()(batch.exclude(("next", "reward")))
