@@ -19,6 +19,7 @@ from typing import NamedTuple
 import torch
 from torch import Tensor
 
+from pts_torchrl.envs import _libm
 from pts_torchrl.envs._batched_env import BatchedClassicControlEnv, StartMode, check_start
 
 
@@ -39,32 +40,25 @@ class CartPoleParams:
 
 
 class _Constants(NamedTuple):
-    force_over_mass: Tensor  # [2] +-force / total mass, per action
-    four_thirds_length: Tensor  # [] 4/3 l
+    force: Tensor  # [2] -F, +F per action
     low: Tensor  # [4] lower state clip (velocities only)
     high: Tensor  # [4] upper state clip
     limit: Tensor  # [4] failure thresholds on |state|
     fail_reward: Tensor  # [] -1
     zero: Tensor  # [] 0
-    pml_over_mass: float  # m_p l / (m_c + m_p)
-    length_mp_over_mass: float  # l m_p / (m_c + m_p)
 
 
 @functools.cache
 def _constants(params: CartPoleParams, dtype: torch.dtype, device: torch.device) -> _Constants:
-    total_mass = params.cart_mass + params.pole_mass
     inf, v = math.inf, params.max_speed
     kw = {"dtype": dtype, "device": device}
     return _Constants(
-        force_over_mass=torch.tensor([-params.force_mag, params.force_mag], **kw) / total_mass,
-        four_thirds_length=torch.tensor(4.0 / 3.0 * params.half_length, **kw),
+        force=torch.tensor([-params.force_mag, params.force_mag], **kw),
         low=torch.tensor([-inf, -v, -inf, -v], **kw),
         high=torch.tensor([inf, v, inf, v], **kw),
         limit=torch.tensor([params.x_threshold, inf, params.theta_threshold, inf], **kw),
         fail_reward=torch.tensor(-1.0, **kw),
         zero=torch.tensor(0.0, **kw),
-        pml_over_mass=params.pole_mass * params.half_length / total_mass,
-        length_mp_over_mass=params.half_length * params.pole_mass / total_mass,
     )
 
 
@@ -78,8 +72,8 @@ def cart_pole_step(state: Tensor, action: Tensor, params: CartPoleParams) -> tup
         xacc = temp - m_p l thacc cos th / m
         (x, xdot, th, thdot) += tau (xdot, xacc, thdot, thacc), then xdot, thdot clipped to +-6
 
-    The constants are folded ahead (``F / m``, ``m_p l / m``, ...) and the products fused
-    (``addcmul``), so the result equals gymnasium's to rounding, not bit for bit.
+    in gymnasium's operation order, with libm's ``cos``/``sin`` (:mod:`pts_torchrl.envs._libm`): in
+    float64 equal bit for bit to the fused kernel's step (``kernels/physics.py``).
 
     Args:
         state: ``[*B, 4]`` states ``(x, xdot, th, thdot)``.
@@ -91,14 +85,17 @@ def cart_pole_step(state: Tensor, action: Tensor, params: CartPoleParams) -> tup
         ``|x'| > 2.4`` or ``|th'| > 12`` degrees, with reward -1 on that step and 0 otherwise.
     """
     k = _constants(params, state.dtype, state.device)
+    total_mass = params.cart_mass + params.pole_mass
+    pml = params.pole_mass * params.half_length
     _, xdot, th, thdot = state.unbind(-1)
-    cos, sin = torch.cos(th), torch.sin(th)
-    temp = torch.addcmul(torch.take(k.force_over_mass, action), thdot.square(), sin, value=k.pml_over_mass)
-    numerator = torch.addcmul(params.gravity * sin, cos, temp, value=-1.0)
-    thacc = numerator / torch.addcmul(k.four_thirds_length, cos, cos, value=-k.length_mp_over_mass)
-    xacc = torch.addcmul(temp, thacc, cos, value=-k.pml_over_mass)
+    cos, sin = _libm.cos(th), _libm.sin(th)
+    # the kernel's expressions, evaluated in its order in place (each IEEE operation rounds alike)
+    temp = (thdot * thdot).mul_(pml).mul_(sin).add_(torch.take(k.force, action)).div_(total_mass)
+    denominator = (4.0 / 3.0 - (cos * cos).mul_(params.pole_mass).div_(total_mass)).mul_(params.half_length)
+    thacc = (sin * params.gravity).sub_(cos * temp).div_(denominator)
+    xacc = temp - (thacc * pml).mul_(cos).div_(total_mass)
     derivative = torch.stack((xdot, xacc, thdot, thacc), dim=-1)
-    next_state = torch.clamp(torch.add(state, derivative, alpha=params.tau), k.low, k.high)
+    next_state = torch.clamp(state + params.tau * derivative, k.low, k.high)
     terminated = (next_state.abs() > k.limit).any(dim=-1)
     return next_state, torch.where(terminated, k.fail_reward, k.zero), terminated
 

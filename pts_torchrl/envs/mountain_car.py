@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
+from pts_torchrl.envs import _libm
 from pts_torchrl.envs._batched_env import BatchedClassicControlEnv, StartMode, check_start
 
 
@@ -57,7 +58,7 @@ def mountain_car_step(
     """
     x, v = state[..., 0], state[..., 1]
     force = torch.take(_force_table(params, state.dtype, state.device), action)
-    v = torch.clamp(v + (force + torch.cos(3 * x) * -params.gravity), -params.max_speed, params.max_speed)
+    v = torch.clamp(v + (force + _libm.cos(3 * x) * -params.gravity), -params.max_speed, params.max_speed)
     x = torch.clamp(x + v, params.min_position, params.max_position)
     v = torch.where(x <= params.min_position, v.clamp(min=0.0), v)
     return torch.stack((x, v), dim=-1), torch.full_like(x, -1.0), x >= params.goal_position

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
+from pts_torchrl.envs import _libm
 from pts_torchrl.envs._batched_env import BatchedClassicControlEnv, StartMode, check_start
 
 
@@ -61,7 +62,7 @@ def mountain_car_3d_step(
     """
     pos, vel = state[..., 0::2], state[..., 1::2]
     force = _force_table(params, state.dtype, state.device).index_select(0, action.reshape(-1)).view(*action.shape, 2)
-    vel = torch.clamp(vel + (force + torch.cos(3 * pos) * -params.gravity), -params.max_speed, params.max_speed)
+    vel = torch.clamp(vel + (force + _libm.cos(3 * pos) * -params.gravity), -params.max_speed, params.max_speed)
     pos = torch.clamp(pos + vel, params.min_position, params.max_position)
     vel = torch.where(pos <= params.min_position, vel.clamp(min=0.0), vel)
     vel = torch.where(pos >= params.max_position, vel.clamp(max=0.0), vel)
