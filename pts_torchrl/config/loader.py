@@ -349,6 +349,8 @@ def _validate(ctx: _Context, cfg: ExperimentConfig) -> None:
     _validate_task(ctx, cfg.source, "source")
     _validate_task(ctx, cfg.target, "target")
     transfer = cfg.transfer
+    if cfg.engine.backend == "fused":
+        _validate_fused(ctx, cfg)
     if not transfer.methods:
         raise ctx.error("transfer.methods", "must list at least one of 'base', 'ppr', 'pts', 'pts+ppr'")
     if len(set(transfer.methods)) != len(transfer.methods):
@@ -365,6 +367,18 @@ def _validate(ctx: _Context, cfg: ExperimentConfig) -> None:
         expected = "the same env for source and target" if envs is None else f"{envs[0]} -> {envs[1]}"
         raise ctx.error("transfer.mapping", f"{transfer.mapping!r} connects {expected}, "
                                             f"not {pair[0]} -> {pair[1]}")
+
+
+def _validate_fused(ctx: _Context, cfg: ExperimentConfig) -> None:
+    """Refuse what the fused engine cannot run, rather than run it differently from the torch path."""
+    for key, task in (("source", cfg.source), ("target", cfg.target)):
+        if task.env.start != "fixed":
+            raise ctx.error(f"{key}.env.start", f"{task.env.start!r} needs engine.backend: torch (the fused "
+                                                "backend runs fixed starts)")
+    transfers = set(cfg.transfer.methods) - {"base"}
+    if cfg.target.env.name == "mario" and transfers and cfg.transfer.mapping != "mario_drop_enemies":
+        raise ctx.error("transfer.mapping", f"{cfg.transfer.mapping!r} on Mario needs engine.backend: torch (the "
+                                            "fused Mario kernel maps states by mario_drop_enemies)")
 
 
 def _plain(value: Any) -> Any:

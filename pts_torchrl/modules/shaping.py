@@ -67,20 +67,26 @@ class PolicyTransferShaping(TensorDictModuleBase):
                         ("next", "observation"), ("next", "terminated"), ("next", "done")]
         self.out_keys = [("next", "shaping")]
 
+    def secondary_rewards(self, observation: torch.Tensor) -> torch.Tensor:
+        """``R_pi(s, .)`` ``[B, A]`` for target observations ``[B, d]``."""
+        total = torch.zeros(observation.shape[0], self.mapping.n_target_actions, dtype=torch.float64,
+                            device=observation.device)
+        for state_map in self.mapping.state_maps:
+            total = total + self.source_policy.action_weights(state_map(observation))[:, self.mapping.action_map]
+        return total / len(self.mapping.state_maps)
+
     def secondary_reward(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """``R_pi(s, a)`` ``[B]`` for target observations ``[B, d]`` and target actions ``[B]``."""
-        source_action = self.mapping.action_map[action][:, None]
-        total = torch.zeros(observation.shape[0], dtype=torch.float64, device=observation.device)
-        for state_map in self.mapping.state_maps:
-            total = total + self.source_policy.action_weights(state_map(observation)).gather(1, source_action).squeeze(1)
-        return total / len(self.mapping.state_maps)
+        return self.secondary_rewards(observation).gather(1, action[:, None]).squeeze(1)
 
     def phi_features(self, features: torch.Tensor, observation: torch.Tensor) -> torch.Tensor:
         """Phi's active features: ``encoder.indices(observation)`` with an encoder, else the learner's ``features``."""
         return features if self.encoder is None else self.encoder.indices(observation)
 
     def potential(self, features: torch.Tensor, observation: torch.Tensor) -> torch.Tensor:
-        """``Phi(s, .)`` ``[B, A]`` (what corrected selection adds to Q)."""
+        """``Phi(s, .)`` ``[B, A]`` (what corrected selection adds to Q); ``R_pi(s, .)`` when static."""
+        if self.static:
+            return self.secondary_rewards(observation)
         return self.phi.values(self.phi_features(features, observation))
 
     def shaping(self, features: torch.Tensor, action: torch.Tensor, observation: torch.Tensor,

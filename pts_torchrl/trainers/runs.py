@@ -81,7 +81,7 @@ class TorchRun:
             shaping = PolicyTransferShaping(source, mapping, batch, encoder.n_features, n_active, transfer.pts.beta,
                                             learner_cfg.gamma, learner_cfg.lmbda, learner_cfg.trace_threshold,
                                             transfer.pts.static, dtype=dtype, device=device)
-        corrected = setup.uses_pts and transfer.pts.corrected_selection and not transfer.pts.static
+        corrected = setup.uses_pts and transfer.pts.corrected_selection
         self.trainer = OnlineTrainer(task, q, learner, behaviour, shaping,
                                      episodes=setup.spec.episodes, seed=setup.spec.seed,
                                      chunk_steps=cfg.engine.chunk_steps, corrected_selection=corrected)

@@ -195,3 +195,13 @@ def test_frozen():
     cfg = load_config(MC)
     with pytest.raises(dataclasses.FrozenInstanceError):
         cfg.trials = 3  # type: ignore[misc]
+
+
+def test_options_the_fused_engine_cannot_run_are_refused_in_one_line():
+    message = _error(MC, "target.env.start=uniform")
+    assert "target.env.start" in message and "engine.backend: torch" in message
+    assert load_config(MC, None, ["target.env.start=uniform", "engine.backend=torch"]).target.env.start == "uniform"
+    mario = "configs/mario.yaml"
+    message = _error(mario, "transfer.mapping=identity")
+    assert "transfer.mapping" in message and "engine.backend: torch" in message
+    assert load_config(mario, None, ["transfer.mapping=identity", "transfer.methods=[base]"]).transfer.mapping == "identity"

@@ -1,0 +1,91 @@
+"""Both engines are one agent over the whole option space: identical episodes and final Q and Phi, float64.
+
+Every family x phase/method x learner x {dynamic, static} PTS x {Q, Q + Phi} selection, with the PPR and
+initial-value overrides, at tiny sizes; the source policies are random tables rounded to one decimal,
+so greedy ties (and their tie-breaking draws) are frequent.
+"""
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+import torch
+
+from pts_torchrl.config import load_config
+from pts_torchrl.trainers.experiment import make_run
+from pts_torchrl.trainers.runs import RunSetup, RunSpec
+
+TINY = {
+    "mountain_car.yaml": ["source.env.max_episode_steps=120", "target.env.max_episode_steps=90",
+                          "source.features.n_tilings=4", "target.features.n_tilings=4",
+                          "source.learner.alpha=0.5/4", "target.learner.alpha=0.5/4", "transfer.pts.beta=0.5/4",
+                          "transfer.initial_value_overrides.pts+ppr=-2"],
+    "cart_pole.yaml": ["source.env.max_episode_steps=150", "target.env.max_episode_steps=120",
+                       "source.features.n_tilings=4", "target.features.n_tilings=4", "source.features.tiles_per_dim=4",
+                       "target.features.tiles_per_dim=4", "transfer.pts.beta=0.5/4"],
+    "mario.yaml": ["source.env.level.length=40", "target.env.level.length=40", "source.env.max_episode_steps=120",
+                   "target.env.max_episode_steps=160", "transfer.initial_value_overrides.ppr=0.5"],
+}
+OPTIONS = [("base", False, False), ("ppr", False, False)] + [
+    (method, static, corrected) for method in ("pts", "pts+ppr") for static in (False, True)
+    for corrected in (False, True)]
+
+
+def config(family: str, backend: str, kind: str, static: bool, corrected: bool):
+    return load_config(f"configs/{family}", "quick", [
+        "trials=2", "engine.dtype=float64", "engine.chunk_steps=40", f"engine.backend={backend}",
+        f"target.learner.kind={kind}", "transfer.ppr.psi=0.8", "transfer.ppr.decay=0.6",
+        f"transfer.pts.static={str(static).lower()}", f"transfer.pts.corrected_selection={str(corrected).lower()}",
+        *TINY[family]])
+
+
+def phi_weights(run) -> np.ndarray | None:
+    """Phi's final weights (dynamic PTS), else ``None``."""
+    if hasattr(run, "trainer"):
+        phi = getattr(run.trainer.shaping, "phi", None)
+        return None if phi is None or run.trainer.shaping.static else phi.weight.numpy()
+    return run.state.phi if run.state.phi.shape[-1] > 1 else None
+
+
+def run_to_end(setup: RunSetup):
+    run = make_run(setup)
+    while not run.finished:
+        run.advance(60.0)
+    return run
+
+
+def source_weights(cfg, seed: int) -> torch.Tensor:
+    """A random source table ``[B, A_src, F_src]``, rounded so that greedy ties are common."""
+    probe = make_run(RunSetup(cfg.source, cfg.source.learner, RunSpec("source", 0, "base", 0, 1), cfg, None))
+    shape = probe.results()[2].shape
+    return torch.randn(shape, generator=torch.Generator().manual_seed(seed), dtype=torch.float64).round(decimals=1)
+
+
+@pytest.mark.parametrize("family", sorted(TINY))
+@pytest.mark.parametrize("kind", ["q_lambda", "sarsa_lambda"])
+def test_every_option_gives_identical_episodes_and_weights_on_both_engines(family, kind):
+    torch.set_num_threads(1)
+    source = source_weights(config(family, "torch", kind, False, False), 5)
+    cases = [("source", "base", False, False)] + [("target", *option) for option in OPTIONS]
+    differ, lengths = [], set()
+    for (phase, method, static, corrected), seed in zip(cases, itertools.count(11)):
+        results = {}
+        for backend in ("torch", "fused"):
+            cfg = config(family, backend, kind, static, corrected)
+            task, learner = (cfg.source, cfg.source.learner) if phase == "source" else \
+                (cfg.target, cfg.target_learner(method))
+            spec = RunSpec(phase, 4, method, seed, 3)
+            run = run_to_end(RunSetup(task, learner, spec, cfg, None if method == "base" else source))
+            steps, returns, q = run.results()
+            results[backend] = (np.asarray(steps), np.asarray(returns), q.numpy(), phi_weights(run))
+        lengths.update(results["torch"][0].ravel().tolist())
+        (steps_t, returns_t, q_t, phi_t), (steps_f, returns_f, q_f, phi_f) = results["torch"], results["fused"]
+        same = (np.array_equal(steps_t, steps_f) and np.array_equal(returns_t, returns_f) and np.array_equal(q_t, q_f)
+                and (phi_t is None) == (phi_f is None) and (phi_t is None or np.array_equal(phi_t, phi_f)))
+        expect_phi = method in ("pts", "pts+ppr") and not static
+        if not same or (phi_t is not None) != expect_phi:
+            differ.append((phase, method, f"static={static}", f"corrected={corrected}"))
+    assert not differ, f"{family} {kind}: the engines differ for {differ}"
+    if family != "mountain_car.yaml":  # Mountain Car needs thousands of steps to the goal: every episode is capped
+        assert len(lengths) > 3  # episodes end at different steps (not all at the cap)
