@@ -72,9 +72,8 @@ def test_kill_9_at_any_moment_then_resume_gives_the_uninterrupted_results(tmp_pa
                "--set", "checkpoint_every_s=0.05", "--out", str(interrupted)]
     process = subprocess.Popen(command, cwd=Path(__file__).resolve().parent.parent, env={**os.environ,
                                "OMP_NUM_THREADS": "1"})
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and not list((interrupted / "checkpoint").glob("target-*.pt")):
-        time.sleep(0.02)
+    while process.poll() is None and not list((interrupted / "checkpoint").glob("target-*.pt")):
+        time.sleep(0.02)  # no deadline: a loaded machine only makes the wait longer
     process.send_signal(signal.SIGKILL)
     process.wait()
     assert not (interrupted / "episodes.csv").exists(), "the run finished before it could be killed"

@@ -24,6 +24,7 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
+from pts_torchrl._numba_cache import CACHE
 from pts_torchrl.kernels._jit import leaf
 from pts_torchrl.kernels.behaviour import SourceParams, behave, linear_value, linear_values, max_value, r_pi_all
 from pts_torchrl.kernels.physics import env_step
@@ -79,7 +80,7 @@ class Scratch(NamedTuple):
     q_src: np.ndarray
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=CACHE)
 def _scratch(src):
     return Scratch(
         np.empty(src.chi_dims.shape[1]),
@@ -108,7 +109,7 @@ def _state_potential(shaping, s):
     return shaping.scale * (math.pi - abs(s[shaping.dim]))
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=CACHE)
 def q_update(w, pw, feat, act, val, pos, count, x, a, reward, discount, q_next, a_next, greedy, done, shared,
              step_phi, gl, lp):
     """Step 5 of the agent-step contract; returns the new trace count.
@@ -132,7 +133,7 @@ def q_update(w, pw, feat, act, val, pos, count, x, a, reward, discount, q_next, 
     return trace_update_decay(w, feat, act, val, pos, count, step, gl, lp.threshold)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=CACHE)
 def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, action, t, ret, episodes,
                theta, tr, phi, ptr, psi, draws, cursor, max_episodes, steps_out, returns_out):
     n_rows = draws.shape[0]
@@ -238,7 +239,7 @@ def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, acti
     psi[b] = ps
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=CACHE, parallel=True)
 def run_chunk_kernel(envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, action, t, ret, episodes,
                      theta, tr, phi, ptr, psi, draws, cursor, max_episodes, steps_out, returns_out):
     """Advance every trial over its remaining rows of ``draws`` ``[T, B, 2, 6]`` or until ``max_episodes``.
@@ -259,7 +260,7 @@ def run_chunk_kernel(envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, a
                    Traces(p0, p1, p2, p3, p4), psi, draws, cursor, max_episodes, steps_out, returns_out)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=CACHE)
 def _initial_action(b, tiles, lp, shaping, src, use_ppr, state, action, theta, phi, psi, draws):
     n_actions = theta.shape[1]
     s = state[b].copy()
@@ -275,7 +276,7 @@ def _initial_action(b, tiles, lp, shaping, src, use_ppr, state, action, theta, p
                        sc.q_src)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=CACHE)
 def initial_action_kernel(tiles, lp, shaping, src, use_ppr, state, action, theta, phi, psi, draws):
     """``action[b] = behaviour(Q(x(s_b), .), s_b, draws[b])`` for the current state of every trial."""
     for b in range(state.shape[0]):

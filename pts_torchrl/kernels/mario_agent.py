@@ -24,6 +24,7 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
+from pts_torchrl._numba_cache import CACHE
 from pts_torchrl.envs.mario.abstraction import CELL_PX, N_ENEMY_CELLS, N_STATES, NONE_CELL, RADIUS, SIDE
 from pts_torchrl.envs.mario.level import LevelTensors
 from pts_torchrl.envs.mario.params import MarioParams
@@ -199,13 +200,13 @@ def _selection(q, pot, x, pw, lp, src, w_src, q_src, out):
         out[a] = q[a] + pot[a]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=CACHE)
 def _index_of(ms, max_fb):
     return state_index(ms.x, ms.y, ms.alive, ms.awake, ms.facing, ms.on_ground, ms.may_jump, ms.can_shoot, ms.mode,
                        max_fb)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=CACHE)
 def _row(ms, b):
     """One-row views ``[b:b+1]`` of every state array."""
     return MarioArrays(ms.x[b:b + 1], ms.y[b:b + 1], ms.xa[b:b + 1], ms.ya[b:b + 1], ms.facing[b:b + 1],
@@ -214,7 +215,7 @@ def _row(ms, b):
                        ms.tick[b:b + 1], ms.points[b:b + 1], ms.cells[b:b + 1])
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=CACHE)
 def _reset(row, ini):
     """Row 0 of ``row`` set to row 0 of ``ini`` (the level's start)."""
     row.x[0, :] = ini.x[0, :]
@@ -235,7 +236,7 @@ def _reset(row, ini):
     row.cells[0, :] = ini.cells[0, :]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=CACHE)
 def _tick(lv, row, act1, rew1, term1):
     _kernel(lv.kind3, lv.cellmap, lv.solid, lv.collect, lv.cell_value, lv.cell_is_item, lv.item_cell, lv.enemy_h,
             lv.w, lv.h, lv.n_cells, lv.exit_x, lv.c, lv.ic, lv.keys, act1, row.x, row.y, row.xa, row.ya, row.facing,
@@ -243,7 +244,7 @@ def _tick(lv, row, act1, rew1, term1):
             row.can_shoot, row.tick, row.points, row.cells, rew1, term1)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=CACHE)
 def _run_trial(b, lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, episodes, theta, tr, phi, ptr, psi,
                draws, cursor, max_episodes, steps_out, returns_out):
     n_rows = draws.shape[0]
@@ -348,7 +349,7 @@ def _run_trial(b, lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, epis
     psi[b] = ps
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=CACHE, parallel=True)
 def run_chunk_kernel(lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, episodes, theta, tr, phi, ptr, psi,
                      draws, cursor, max_episodes, steps_out, returns_out):
     """Advance every trial over its remaining rows of ``draws`` ``[T, B, 2, 6]`` or until ``max_episodes``.
@@ -370,7 +371,7 @@ def run_chunk_kernel(lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, e
                    steps_out, returns_out)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=CACHE)
 def initial_action_kernel(lv, ms, lp, src, use_ppr, action, theta, phi, psi, draws):
     """``action[b] = behaviour(Q(x(s_b), .), s_b, draws[b])`` for the current state of every trial."""
     n_actions = theta.shape[1]

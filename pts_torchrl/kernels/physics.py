@@ -18,6 +18,7 @@ import math
 import numba as nb
 import numpy as np
 
+from pts_torchrl._numba_cache import CACHE
 from pts_torchrl.kernels._jit import leaf
 
 MC2D = 0
@@ -62,12 +63,12 @@ def env_params(env: int, masspole: float = 0.1) -> np.ndarray:
     return cart_pole_params(masspole) if env == CART_POLE else np.zeros(0)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=CACHE, inline="always")
 def _clip(v, lo, hi):
     return min(max(v, lo), hi)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=CACHE, inline="always")
 def _mc_axis(x, v, push):
     """One Mountain Car axis: returns the new ``(x, v)``; ``push`` in {-1, 0, 1}."""
     v = _clip(v + (push * _MC_FORCE + math.cos(3 * x) * (-_MC_GRAVITY)), -_MC_VMAX, _MC_VMAX)

@@ -12,8 +12,9 @@ BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
 
 
 def run_json(script: str, *args: str) -> list[dict]:
+    # a generous limit: CI is a loaded 2-core machine, where --quick takes minutes, not seconds
     out = subprocess.run([sys.executable, str(BENCHMARKS / script), "--quick", "--json", *args], check=True, text=True,
-                         stdout=subprocess.PIPE, timeout=120).stdout
+                         stdout=subprocess.PIPE, timeout=1800).stdout
     return [json.loads(line) for line in out.splitlines()]
 
 

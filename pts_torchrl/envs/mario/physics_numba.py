@@ -15,6 +15,7 @@ import numba
 import numpy as np
 import torch
 
+from pts_torchrl._numba_cache import CACHE
 from pts_torchrl.envs.mario.level import BRICK, ITEM_FLOWER, ITEM_MUSHROOM, QPOWER, TILE, LevelTensors
 from pts_torchrl.envs.mario.params import MarioParams
 from pts_torchrl.envs.mario.physics import ACTION_KEYS, FIRE, LARGE, SMALL, MarioState
@@ -39,7 +40,7 @@ def _constants(params: MarioParams) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(f, dtype=np.float32), np.asarray(i, dtype=np.int64)
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=CACHE, inline="always")
 def _code(kind3, cellmap, cells, b, w, h, px, py):
     col = int(math.floor(px / np.float32(TILE)))
     col = min(max(col, -1), w) + 1
@@ -51,7 +52,7 @@ def _code(kind3, cellmap, cells, b, w, h, px, py):
     return kind3[flat] + cells[b, cid], cid
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=CACHE)
 def _kernel(kind3, cellmap, solid, collect, cell_value, cell_is_item, item_cell, enemy_h, w, h, n_cells, exit_x,
             c, ic, keys, action, x, y, xa, ya, facing, alive, awake, on_ground, mode, jump_time, invul, may_jump,
             can_shoot, tick, points, cells, reward, terminated):
