@@ -26,19 +26,11 @@ import numpy as np
 
 from pts_torchrl._numba_cache import CACHE
 from pts_torchrl.kernels._jit import leaf
-from pts_torchrl.kernels.behaviour import SourceParams, behave, linear_value, linear_values, max_value, r_pi_all
+from pts_torchrl.kernels.behaviour import SourceParams, behave, linear_values, max_value, r_pi_all
 from pts_torchrl.kernels.physics import env_step
+from pts_torchrl.kernels.step import SHAPING_DYNAMIC, SHAPING_STATE, SHAPING_STATIC, shape_and_update
 from pts_torchrl.kernels.tiles import TileParams, tile_features
-from pts_torchrl.kernels.traces import (
-    trace_clear, trace_replace, trace_update_cut, trace_update_cut2, trace_update_decay, trace_update_decay2,
-    value_after_update,
-)
-
-SHAPING_NONE = 0
-SHAPING_DYNAMIC = 1
-SHAPING_STATIC = 2
-SHAPING_STATE = 3
-
+from pts_torchrl.kernels.traces import trace_clear
 
 class EnvParams(NamedTuple):
     env: int  # physics.MC2D | MC3D | CART_POLE
@@ -110,30 +102,6 @@ def _state_potential(shaping, s):
 
 
 @nb.njit(cache=CACHE)
-def q_update(w, pw, feat, act, val, pos, count, x, a, reward, discount, q_next, a_next, greedy, done, shared,
-             step_phi, gl, lp):
-    """Step 5 of the agent-step contract; returns the new trace count.
-
-    Replace the traces of ``(x, a)`` (unless ``shared``: SARSA + dynamic PTS, whose Phi update already
-    did), ``delta = reward + discount target - Q(x, a)`` with ``target = Q(x', a')`` (SARSA) or
-    ``max Q(x', .)`` (Watkins), ``w += alpha delta e`` (and ``pw += step_phi e`` when shared), then cut
-    the traces at an episode end or after a non-greedy ``a'`` (Watkins), else decay them by ``gl``.
-    """
-    q_sa = linear_value(w, x, a)
-    if not shared:
-        count = trace_replace(feat, act, val, pos, count, x, a)
-    target = q_next[a_next] if lp.sarsa else max_value(q_next)
-    step = lp.alpha * (reward + discount * target - q_sa)
-    if shared and done:
-        return trace_update_cut2(w, pw, feat, act, val, pos, count, step, step_phi)
-    if shared:
-        return trace_update_decay2(w, pw, feat, act, val, pos, count, step, step_phi, gl, lp.threshold)
-    if done or not (lp.sarsa or greedy):
-        return trace_update_cut(w, feat, act, val, pos, count, step)
-    return trace_update_decay(w, feat, act, val, pos, count, step, gl, lp.threshold)
-
-
-@nb.njit(cache=CACHE)
 def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, action, t, ret, episodes,
                theta, tr, phi, ptr, psi, draws, cursor, max_episodes, steps_out, returns_out):
     n_rows = draws.shape[0]
@@ -142,8 +110,6 @@ def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, acti
     if c >= n_rows or ep >= max_episodes:
         return
     n_actions = theta.shape[1]
-    gamma = lp.gamma
-    gl = gamma * lp.lam
     dynamic = shaping.mode == SHAPING_DYNAMIC
     static = shaping.mode == SHAPING_STATIC
     shared = dynamic and lp.sarsa  # SARSA: e_phi == e at every step, one list serves both
@@ -182,31 +148,16 @@ def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, acti
         _selection(q_next, pot, s_next, x_next, pw, shaping, lp.corrected, src, w_src, sc, q_sel)
         a_next = behave(q_sel, s_next, u[0], lp.epsilon, use_ppr, ps, src, w_src, sc.s_src, sc.x_src, sc.q_src)
         greedy = q_next[a_next] == max_value(q_next)
-        f_shape = 0.0
-        step_phi = 0.0
-        if shared:
-            phi_sa = linear_value(pw, x, a)
+        if dynamic or static:
             r_pi_all(src, w_src, s, sc.s_src, sc.x_src, sc.q_src, r_s)
-            count = trace_replace(feat, act, val, pos, count, x, a)
-            step_phi = shaping.beta * (-r_s[a] + gamma * cont * linear_value(pw, x_next, a_next) - phi_sa)
-            phi_next = value_after_update(pw, x_next, a_next, act, val, pos, step_phi, tmp)
-            f_shape = gamma * cont * phi_next - phi_sa
-        elif dynamic:
-            phi_sa = linear_value(pw, x, a)
-            r_pi_all(src, w_src, s, sc.s_src, sc.x_src, sc.q_src, r_s)
-            pcount = trace_replace(pfeat, pact, pval, ppos, pcount, x, a)
-            delta_phi = -r_s[a] + gamma * cont * linear_value(pw, x_next, a_next) - phi_sa
-            pcount = trace_update_decay(pw, pfeat, pact, pval, ppos, pcount, shaping.beta * delta_phi, gl,
-                                        lp.threshold)
-            f_shape = gamma * cont * linear_value(pw, x_next, a_next) - phi_sa
-        elif static:
-            r_pi_all(src, w_src, s, sc.s_src, sc.x_src, sc.q_src, r_s)
+        if static:
             r_pi_all(src, w_src, s_next, sc.s_src, sc.x_src, sc.q_src, r_n)
-            f_shape = gamma * cont * r_n[a_next] - r_s[a]
         elif shaping.mode == SHAPING_STATE:
-            f_shape = gamma * cont * _state_potential(shaping, s_next) - _state_potential(shaping, s)
-        count = q_update(w, pw, feat, act, val, pos, count, x, a, r + f_shape, gamma * cont, q_next, a_next, greedy,
-                         done, shared, step_phi, gl, lp)
+            r_s[:] = _state_potential(shaping, s)
+            r_n[:] = _state_potential(shaping, s_next)
+        count, pcount = shape_and_update(w, pw, tmp, feat, act, val, pos, count, pfeat, pact, pval, ppos, pcount, x, a,
+                                         x_next, a_next, r, cont, done, greedy, q_next, r_s, r_n, shaping.mode,
+                                         shaping.beta, lp)
         rb += r
         if done:
             steps_out[b, ep] = tb

@@ -29,12 +29,13 @@ from typing import Literal
 import numpy as np
 
 from pts_torchrl.kernels.agent import (
-    SHAPING_DYNAMIC, SHAPING_NONE, SHAPING_STATE, SHAPING_STATIC, EnvParams, LearnerParams, ShapingParams,
-    Traces, initial_action_kernel, run_chunk_kernel,
+    EnvParams, LearnerParams, ShapingParams, Traces, initial_action_kernel, run_chunk_kernel,
 )
 from pts_torchrl.kernels.behaviour import N_DRAWS, SourceParams
+from pts_torchrl.kernels.buffers import allocate_traces, as_draws, check_outputs, check_traces, expect
 from pts_torchrl.kernels.mappings import Mapping, identity_mapping
 from pts_torchrl.kernels.physics import CART_POLE, EPISODE_CAP, MC2D, MC3D, N_ACTIONS, STATE_DIM, env_params
+from pts_torchrl.kernels.step import SHAPING_DYNAMIC, SHAPING_NONE, SHAPING_STATE, SHAPING_STATIC
 from pts_torchrl.kernels.tiles import TileParams, make_tiles
 from pts_torchrl.kernels.traces import trace_capacity
 
@@ -63,13 +64,6 @@ def start_states(env: EnvName, batch: int, offsets: np.ndarray | None = None) ->
         s[:, 0] = -math.pi / 6 + off[:, 0]
         s[:, 2] = -math.pi / 6 + off[:, 1]
     return s
-
-
-def allocate_traces(batch: int, capacity: int, n_features: int) -> Traces:
-    """Empty sparse traces: ``feat``/``act`` ``[B, C]`` int32, ``val`` ``[B, C]`` float64, ``count`` ``[B]``
-    int64, ``pos`` ``[B, F]`` int32 filled with -1."""
-    return Traces(np.zeros((batch, capacity), np.int32), np.zeros((batch, capacity), np.int32),
-                  np.zeros((batch, capacity)), np.zeros(batch, np.int64), np.full((batch, n_features), -1, np.int32))
 
 
 @dataclass
@@ -195,7 +189,7 @@ class FusedAgent:
     def initial_action(self, st: FusedState, initial_draws: np.ndarray) -> None:
         """Write ``st.action`` = behaviour at ``st.state`` from ``initial_draws`` ``[B, 6]`` float64."""
         self._check(st)
-        draws = _as_draws(initial_draws, (self.batch, N_DRAWS))
+        draws = as_draws(initial_draws, (self.batch, N_DRAWS))
         initial_action_kernel(self.tiles, self.learner, self.shaping, self.source, self.ppr_decay is not None,
                               st.state, st.action, st.theta, st.phi, st.psi, draws)
 
@@ -206,13 +200,8 @@ class FusedAgent:
         (``[B, max_episodes]`` int32) and ``returns_out[b, i]`` (float64). Mutates ``st`` in place; returns
         whether every trial is finished. Set ``st.cursor[:] = 0`` before passing the next chunk."""
         self._check(st)
-        b = self.batch
-        draws = _as_draws(draws, (draws.shape[0], b, 2, N_DRAWS))
-        shape = (b, max_episodes)
-        if steps_out.shape != shape or steps_out.dtype != np.int32:
-            raise ValueError(f"steps_out must be int32 {shape}")
-        if returns_out.shape != shape or returns_out.dtype != np.float64:
-            raise ValueError(f"returns_out must be float64 {shape}")
+        draws = as_draws(draws, (draws.shape[0], self.batch, 2, N_DRAWS))
+        check_outputs(steps_out, returns_out, (self.batch, max_episodes))
         run_chunk_kernel(self.env, self.tiles, self.learner, self.shaping, self.source, self.ppr_decay is not None,
                          0.0 if self.ppr_decay is None else self.ppr_decay, st.state, st.action, st.t, st.ret,
                          st.episodes, st.theta, st.traces, st.phi, st.phi_traces, st.psi, draws, st.cursor,
@@ -221,45 +210,24 @@ class FusedAgent:
 
     def _check(self, st: FusedState) -> None:
         b, a, f = self.batch, self.n_actions, self.tiles.n_features
-        _expect("state", st.state, (b, STATE_DIM[self.env.env]), np.float64)
+        expect("state", st.state, (b, STATE_DIM[self.env.env]), np.float64)
         for name in ("action", "t", "episodes", "cursor"):
-            _expect(name, getattr(st, name), (b,), np.int64)
-        _expect("ret", st.ret, (b,), np.float64)
-        _expect("psi", st.psi, (b,), np.float64)
+            expect(name, getattr(st, name), (b,), np.int64)
+        expect("ret", st.ret, (b,), np.float64)
+        expect("psi", st.psi, (b,), np.float64)
         if st.theta.shape != (b, a, f) or st.theta.dtype not in (np.float32, np.float64) \
                 or not st.theta.flags.c_contiguous:
             raise ValueError(f"theta must be C-contiguous float32/float64 {(b, a, f)}, got {st.theta.dtype} "
                              f"{st.theta.shape}")
         dynamic = self.shaping.mode == SHAPING_DYNAMIC
-        _check_traces("traces", st.traces, b, self.capacity, f)
+        check_traces("traces", st.traces, b, self.capacity, f)
         if dynamic:
             if st.phi.shape != (b, a, f) or st.phi.dtype not in (np.float32, np.float64) \
                     or not st.phi.flags.c_contiguous:
                 raise ValueError(f"phi must be C-contiguous float32/float64 {(b, a, f)}")
         if self.own_phi_traces:
-            _check_traces("phi_traces", st.phi_traces, b, self.capacity, f)
+            check_traces("phi_traces", st.phi_traces, b, self.capacity, f)
         else:
-            _check_traces("phi_traces", st.phi_traces, b, 1, st.phi_traces.pos.shape[1])
+            check_traces("phi_traces", st.phi_traces, b, 1, st.phi_traces.pos.shape[1])
         if not dynamic and (st.phi.ndim != 3 or st.phi.shape[0] != b):
             raise ValueError("phi must be [B, 1, 1] (or larger) without dynamic PTS")
-
-
-def _expect(name: str, arr: np.ndarray, shape: tuple, dtype) -> None:
-    if arr.shape != shape or arr.dtype != dtype or not arr.flags.c_contiguous:
-        raise ValueError(f"{name} must be C-contiguous {np.dtype(dtype)} {shape}, got {arr.dtype} {arr.shape}")
-
-
-def _check_traces(name: str, tr: Traces, b: int, capacity: int, f: int) -> None:
-    if tr.feat.shape[0] != b or tr.feat.shape[1] < capacity:
-        raise ValueError(f"{name} need capacity >= {capacity}, got {tr.feat.shape}")
-    _expect(f"{name}.feat", tr.feat, tr.feat.shape, np.int32)
-    _expect(f"{name}.act", tr.act, tr.feat.shape, np.int32)
-    _expect(f"{name}.val", tr.val, tr.feat.shape, np.float64)
-    _expect(f"{name}.count", tr.count, (b,), np.int64)
-    _expect(f"{name}.pos", tr.pos, (b, f), np.int32)
-
-
-def _as_draws(draws: np.ndarray, shape: tuple) -> np.ndarray:
-    if draws.shape != shape or draws.dtype != np.float64:
-        raise ValueError(f"draws must be float64 {shape}, got {draws.dtype} {draws.shape}")
-    return draws

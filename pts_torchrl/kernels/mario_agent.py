@@ -17,7 +17,6 @@ draws chunk and stops consuming once it has finished its episodes.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -25,61 +24,24 @@ import numba as nb
 import numpy as np
 
 from pts_torchrl._numba_cache import CACHE
-from pts_torchrl.envs.mario.abstraction import CELL_PX, N_ENEMY_CELLS, N_STATES, NONE_CELL, RADIUS, SIDE
+from pts_torchrl.envs.mario.abstraction import N_STATES
 from pts_torchrl.envs.mario.level import LevelTensors
 from pts_torchrl.envs.mario.params import MarioParams
-from pts_torchrl.envs.mario.physics import ACTION_KEYS, FIRE, N_ACTIONS, MarioState
-from pts_torchrl.envs.mario.physics_numba import _constants, _kernel
+from pts_torchrl.envs.mario.physics import N_ACTIONS
 from pts_torchrl.kernels._jit import leaf
-from pts_torchrl.kernels.agent import SHAPING_DYNAMIC, SHAPING_NONE, SHAPING_STATIC, Traces, q_update
-from pts_torchrl.kernels.behaviour import (
-    N_DRAWS, U_REUSE, U_RHO, U_TIE, epsilon_greedy, greedy_tie, linear_value, linear_values, max_value, pick_in_row,
+from pts_torchrl.kernels.agent import Traces
+from pts_torchrl.kernels.buffers import allocate_traces, as_draws, check_outputs
+from pts_torchrl.kernels.mario_game import (
+    MarioArrays, MarioLevelArrays, _index_of, _reset, _row, _tick, level_arrays, mario_arrays, source_state,
 )
-from pts_torchrl.kernels.traces import trace_capacity, trace_clear, trace_replace, trace_update_decay, value_after_update
+from pts_torchrl.kernels.behaviour import (
+    N_DRAWS, U_REUSE, U_RHO, U_TIE, epsilon_greedy, greedy_tie, linear_values, max_value, pick_in_row,
+)
+from pts_torchrl.kernels.step import SHAPING_DYNAMIC, SHAPING_NONE, SHAPING_STATIC, shape_and_update
+from pts_torchrl.kernels.traces import trace_capacity, trace_clear
 
 _SHAPING_IDS = {"none": SHAPING_NONE, "dynamic": SHAPING_DYNAMIC, "static": SHAPING_STATIC}
 NO_CAP = np.iinfo(np.int64).max
-
-
-class MarioLevelArrays(NamedTuple):
-    """A level and the game's constants as the physics kernel takes them (all numba-passable)."""
-
-    kind3: np.ndarray
-    cellmap: np.ndarray
-    solid: np.ndarray
-    collect: np.ndarray
-    cell_value: np.ndarray
-    cell_is_item: np.ndarray
-    item_cell: np.ndarray
-    enemy_h: np.ndarray
-    w: int
-    h: int
-    n_cells: int
-    exit_x: np.float32
-    c: np.ndarray  # float32 constants of physics_numba._constants
-    ic: np.ndarray  # int64 constants
-    keys: np.ndarray  # [12, 4] bool: left, right, jump, speed
-
-
-class MarioArrays(NamedTuple):
-    """The fields of a :class:`~pts_torchrl.envs.mario.physics.MarioState` as numpy arrays (same order)."""
-
-    x: np.ndarray
-    y: np.ndarray
-    xa: np.ndarray
-    ya: np.ndarray
-    facing: np.ndarray
-    alive: np.ndarray
-    awake: np.ndarray
-    on_ground: np.ndarray
-    mode: np.ndarray
-    jump_time: np.ndarray
-    invulnerable: np.ndarray
-    may_jump: np.ndarray
-    can_shoot: np.ndarray
-    tick: np.ndarray
-    points: np.ndarray
-    cells: np.ndarray
 
 
 class MarioLearnerParams(NamedTuple):
@@ -102,62 +64,6 @@ class MarioSourceParams(NamedTuple):
     chi_a: np.ndarray  # [A] int64: chi_A, target action -> source action
     rho_a: np.ndarray  # [A_src, n_rho] int64: rho_A alternatives
     rho_cum: np.ndarray  # [A_src, n_rho] float64 cumulative probabilities
-
-
-def level_arrays(level: LevelTensors, params: MarioParams) -> MarioLevelArrays:
-    """The numpy arrays of a level for the fused kernel."""
-    c, ic = _constants(params)
-    return MarioLevelArrays(level.kind3.numpy(), level.cell.numpy(), level.solid.numpy(), level.collect.numpy(),
-                            level.cell_value.numpy(), level.cell_is_item.numpy(), level.item_cell.numpy(),
-                            level.enemy_height.numpy(), int(level.width), int(level.height), int(level.n_cells),
-                            np.float32(level.exit_x), c, ic, ACTION_KEYS.numpy())
-
-
-def mario_arrays(state: MarioState) -> MarioArrays:
-    """Contiguous numpy copies of a (CPU) MarioState."""
-    return MarioArrays(*(np.ascontiguousarray(t.numpy()).copy() for t in state))
-
-
-@leaf
-def state_index(x, y, alive, awake, facing, on_ground, may_jump, can_shoot, mode, max_fireballs):
-    """Tabular state of row 0 of one copy's arrays: ``mario_state_index(**mario_observe(state))``, exactly.
-
-    The closest live awake enemy by float32 squared distance (the first on ties, as ``argmin``); its
-    offset in 13 px cells truncated toward zero; "none" when it lies outside [-10, 10]^2 or there is none.
-    """
-    n = x.shape[1]
-    f0 = n - max_fireballs
-    mx = x[0, 0]
-    my = y[0, 0]
-    best_j = -1
-    best = np.float32(0.0)
-    for j in range(1, f0):
-        if alive[0, j] and awake[0, j]:
-            dx = x[0, j] - mx
-            dy = y[0, j] - my
-            d = dx * dx + dy * dy
-            if best_j < 0 or d < best:
-                best = d
-                best_j = j
-    enemy = NONE_CELL
-    if best_j >= 0:
-        cx = math.trunc((x[0, best_j] - mx) / np.float32(CELL_PX))
-        cy = math.trunc((y[0, best_j] - my) / np.float32(CELL_PX))
-        if abs(cx) <= RADIUS and abs(cy) <= RADIUS:
-            enemy = SIDE * (cx + RADIUS) + (cy + RADIUS)
-    n_fire = 0
-    for k in range(f0, n):
-        if alive[0, k]:
-            n_fire += 1
-    shoot = can_shoot[0] and mode[0] == FIRE and n_fire < max_fireballs
-    flags = 8 * int(may_jump[0]) + 4 * int(on_ground[0, 0]) + 2 * int(facing[0, 0] > 0) + int(shoot)
-    return N_ENEMY_CELLS * flags + enemy
-
-
-@leaf
-def source_state(index):
-    """chi_S: the enemy part of a state index set to "none"."""
-    return index - index % N_ENEMY_CELLS + NONE_CELL
 
 
 @leaf
@@ -201,50 +107,6 @@ def _selection(q, pot, x, pw, lp, src, w_src, q_src, out):
 
 
 @nb.njit(cache=CACHE)
-def _index_of(ms, max_fb):
-    return state_index(ms.x, ms.y, ms.alive, ms.awake, ms.facing, ms.on_ground, ms.may_jump, ms.can_shoot, ms.mode,
-                       max_fb)
-
-
-@nb.njit(cache=CACHE)
-def _row(ms, b):
-    """One-row views ``[b:b+1]`` of every state array."""
-    return MarioArrays(ms.x[b:b + 1], ms.y[b:b + 1], ms.xa[b:b + 1], ms.ya[b:b + 1], ms.facing[b:b + 1],
-                       ms.alive[b:b + 1], ms.awake[b:b + 1], ms.on_ground[b:b + 1], ms.mode[b:b + 1],
-                       ms.jump_time[b:b + 1], ms.invulnerable[b:b + 1], ms.may_jump[b:b + 1], ms.can_shoot[b:b + 1],
-                       ms.tick[b:b + 1], ms.points[b:b + 1], ms.cells[b:b + 1])
-
-
-@nb.njit(cache=CACHE)
-def _reset(row, ini):
-    """Row 0 of ``row`` set to row 0 of ``ini`` (the level's start)."""
-    row.x[0, :] = ini.x[0, :]
-    row.y[0, :] = ini.y[0, :]
-    row.xa[0, :] = ini.xa[0, :]
-    row.ya[0, :] = ini.ya[0, :]
-    row.facing[0, :] = ini.facing[0, :]
-    row.alive[0, :] = ini.alive[0, :]
-    row.awake[0, :] = ini.awake[0, :]
-    row.on_ground[0, :] = ini.on_ground[0, :]
-    row.mode[0] = ini.mode[0]
-    row.jump_time[0] = ini.jump_time[0]
-    row.invulnerable[0] = ini.invulnerable[0]
-    row.may_jump[0] = ini.may_jump[0]
-    row.can_shoot[0] = ini.can_shoot[0]
-    row.tick[0] = ini.tick[0]
-    row.points[0] = ini.points[0]
-    row.cells[0, :] = ini.cells[0, :]
-
-
-@nb.njit(cache=CACHE)
-def _tick(lv, row, act1, rew1, term1):
-    _kernel(lv.kind3, lv.cellmap, lv.solid, lv.collect, lv.cell_value, lv.cell_is_item, lv.item_cell, lv.enemy_h,
-            lv.w, lv.h, lv.n_cells, lv.exit_x, lv.c, lv.ic, lv.keys, act1, row.x, row.y, row.xa, row.ya, row.facing,
-            row.alive, row.awake, row.on_ground, row.mode, row.jump_time, row.invulnerable, row.may_jump,
-            row.can_shoot, row.tick, row.points, row.cells, rew1, term1)
-
-
-@nb.njit(cache=CACHE)
 def _run_trial(b, lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, episodes, theta, tr, phi, ptr, psi,
                draws, cursor, max_episodes, steps_out, returns_out):
     n_rows = draws.shape[0]
@@ -254,8 +116,6 @@ def _run_trial(b, lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, epis
         return
     n_actions = theta.shape[1]
     max_fb = lv.ic[3]
-    gamma = lp.gamma
-    gl = gamma * lp.lam
     dynamic = lp.shaping == SHAPING_DYNAMIC
     static = lp.shaping == SHAPING_STATIC
     shared = dynamic and lp.sarsa  # SARSA: e_phi == e at every step, one list serves both
@@ -298,28 +158,13 @@ def _run_trial(b, lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, epis
         _selection(q_next, pot, x_next, pw, lp, src, w_src, q_src, q_sel)
         a_next = behave(q_sel, x_next[0], u[0], lp.epsilon, use_ppr, ps, src, w_src, q_src)
         greedy = q_next[a_next] == max_value(q_next)
-        f_shape = 0.0
-        step_phi = 0.0
-        if shared:
-            phi_sa = linear_value(pw, x, a)
+        if dynamic or static:
             r_pi_all(src, w_src, x[0], q_src, r_s)
-            count = trace_replace(feat, act, val, pos, count, x, a)
-            step_phi = lp.beta * (-r_s[a] + gamma * cont * linear_value(pw, x_next, a_next) - phi_sa)
-            phi_next = value_after_update(pw, x_next, a_next, act, val, pos, step_phi, tmp)
-            f_shape = gamma * cont * phi_next - phi_sa
-        elif dynamic:
-            phi_sa = linear_value(pw, x, a)
-            r_pi_all(src, w_src, x[0], q_src, r_s)
-            pcount = trace_replace(pfeat, pact, pval, ppos, pcount, x, a)
-            delta_phi = -r_s[a] + gamma * cont * linear_value(pw, x_next, a_next) - phi_sa
-            pcount = trace_update_decay(pw, pfeat, pact, pval, ppos, pcount, lp.beta * delta_phi, gl, lp.threshold)
-            f_shape = gamma * cont * linear_value(pw, x_next, a_next) - phi_sa
-        elif static:
-            r_pi_all(src, w_src, x[0], q_src, r_s)
+        if static:
             r_pi_all(src, w_src, x_next[0], q_src, r_n)
-            f_shape = gamma * cont * r_n[a_next] - r_s[a]
-        count = q_update(w, pw, feat, act, val, pos, count, x, a, r + f_shape, gamma * cont, q_next, a_next, greedy,
-                         done, shared, step_phi, gl, lp)
+        count, pcount = shape_and_update(w, pw, tmp, feat, act, val, pos, count, pfeat, pact, pval, ppos, pcount, x, a,
+                                         x_next, a_next, r, cont, done, greedy, q_next, r_s, r_n, lp.shaping, lp.beta,
+                                         lp)
         rb += r
         if done:
             steps_out[b, ep] = tb
@@ -386,16 +231,6 @@ def initial_action_kernel(lv, ms, lp, src, use_ppr, action, theta, phi, psi, dra
         linear_values(theta[b], x, q)
         _selection(q, pot, x, phi[b], lp, src, src.weights[b], q_src, q_sel)
         action[b] = behave(q_sel, x[0], draws[b], lp.epsilon, use_ppr, psi[b], src, src.weights[b], q_src)
-
-
-def state_indices_kernel_py(lv: MarioLevelArrays, ms: MarioArrays) -> np.ndarray:
-    """The tabular state of every copy (for tests and inspection)."""
-    return np.array([_index_of(_row(ms, b), lv.ic[3]) for b in range(ms.x.shape[0])], dtype=np.int64)
-
-
-def _allocate_traces(batch: int, capacity: int, n_features: int) -> Traces:
-    return Traces(np.zeros((batch, capacity), np.int32), np.zeros((batch, capacity), np.int32),
-                  np.zeros((batch, capacity)), np.zeros(batch, np.int64), np.full((batch, n_features), -1, np.int32))
 
 
 @dataclass
@@ -503,14 +338,14 @@ class MarioFusedAgent:
         return MarioFusedState(
             game=game, action=np.zeros(b, np.int64), t=np.zeros(b, np.int64), ret=np.zeros(b),
             episodes=np.zeros(b, np.int64), cursor=np.zeros(b, np.int64), theta=np.full((b, a, f), q0, dtype=dtype),
-            traces=_allocate_traces(b, self.capacity, f),
+            traces=allocate_traces(b, self.capacity, f),
             phi=np.zeros((b, a, f) if dynamic else (b, 1, 1), dtype=dtype),
-            phi_traces=_allocate_traces(b, self.capacity, f) if self.own_phi_traces else _allocate_traces(b, 1, 1),
+            phi_traces=allocate_traces(b, self.capacity, f) if self.own_phi_traces else allocate_traces(b, 1, 1),
             psi=np.full(b, float(psi0)))
 
     def initial_action(self, st: MarioFusedState, initial_draws: np.ndarray) -> None:
         """``st.action`` = behaviour at the current states from ``initial_draws`` ``[B, 6]`` float64."""
-        draws = _as_draws(initial_draws, (self.batch, N_DRAWS))
+        draws = as_draws(initial_draws, (self.batch, N_DRAWS))
         initial_action_kernel(self.level, st.game, self.learner, self.source, self.ppr_decay is not None, st.action,
                               st.theta, st.phi, st.psi, draws)
 
@@ -521,12 +356,8 @@ class MarioFusedAgent:
         ``returns_out[b, i]`` (float64). Returns whether every trial is finished. Set ``st.cursor[:] = 0``
         before passing the next chunk."""
         b = self.batch
-        draws = _as_draws(draws, (draws.shape[0], b, 2, N_DRAWS))
-        shape = (b, max_episodes)
-        if steps_out.shape != shape or steps_out.dtype != np.int32:
-            raise ValueError(f"steps_out must be int32 {shape}")
-        if returns_out.shape != shape or returns_out.dtype != np.float64:
-            raise ValueError(f"returns_out must be float64 {shape}")
+        draws = as_draws(draws, (draws.shape[0], b, 2, N_DRAWS))
+        check_outputs(steps_out, returns_out, (b, max_episodes))
         if st.theta.shape != (b, N_ACTIONS, N_STATES) or not st.theta.flags.c_contiguous:
             raise ValueError(f"theta must be C-contiguous {(b, N_ACTIONS, N_STATES)}")
         run_chunk_kernel(self.level, st.game, self.initial, self.learner, self.source, self.ppr_decay is not None,
@@ -534,9 +365,3 @@ class MarioFusedAgent:
                          st.theta, st.traces, st.phi, st.phi_traces, st.psi, draws, st.cursor, int(max_episodes),
                          steps_out, returns_out)
         return bool((st.episodes >= max_episodes).all())
-
-
-def _as_draws(draws: np.ndarray, shape: tuple) -> np.ndarray:
-    if draws.shape != shape or draws.dtype != np.float64:
-        raise ValueError(f"draws must be float64 {shape}, got {draws.dtype} {draws.shape}")
-    return np.ascontiguousarray(draws)

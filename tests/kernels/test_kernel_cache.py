@@ -9,9 +9,8 @@ from numba.core.registry import CPUDispatcher
 from pts_torchrl import _numba_cache
 from pts_torchrl._numba_cache import SOURCES, source_stamp
 
-MODULES = ["pts_torchrl.kernels.agent", "pts_torchrl.kernels.behaviour", "pts_torchrl.kernels.mario_agent",
-           "pts_torchrl.kernels.physics", "pts_torchrl.kernels.tiles", "pts_torchrl.kernels.traces",
-           "pts_torchrl.envs.mario.physics_numba"]
+MODULES = [f"pts_torchrl.kernels.{name}" for name in ("agent", "behaviour", "mario_agent", "mario_game", "physics",
+                                                      "step", "tiles", "traces")] + ["pts_torchrl.envs.mario.physics_numba"]
 
 
 def test_every_cached_kernel_is_stamped_with_the_whole_kernel_source():
@@ -37,4 +36,5 @@ def test_the_stamp_changes_when_any_kernel_file_changes(tmp_path):
         copy.write_text(text.replace("return", "return ", 1) if "return" in text else text + "\n")
         stamps.add(source_stamp(tuple(copies)))
     assert len(stamps) == len(copies) + 1
-    assert any(path.name == "traces.py" for path in SOURCES) and any(path.name == "physics_numba.py" for path in SOURCES)
+    names = {path.name for path in SOURCES}
+    assert {"traces.py", "step.py", "physics_numba.py"} <= names

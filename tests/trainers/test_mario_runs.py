@@ -8,7 +8,7 @@ import torch
 from pts_torchrl.config import load_config
 from pts_torchrl.envs.mario import MarioEnv, mario_source_state
 from pts_torchrl.envs.mario.abstraction import N_STATES
-from pts_torchrl.kernels.mario_agent import _row, mario_arrays, state_index
+from pts_torchrl.kernels.mario_game import _row, mario_arrays, state_index
 from pts_torchrl.learners.td_lambda import TDLambda
 from pts_torchrl.modules import LinearQ, PolicyReuse, PolicyTransferShaping, TabularEncoder
 from pts_torchrl.modules.mappings import mario_drop_enemies
