@@ -7,8 +7,9 @@ import time
 import numpy as np
 import torch
 
-from pts_torchrl.kernels import FusedAgent, Mapping, make_mapping, make_tiles, start_states
+from pts_torchrl.kernels import FusedAgent, Mapping, make_mapping, make_tiles
 from pts_torchrl.modules import InterTaskMapping
+from pts_torchrl.trainers.agent_spec import AgentSpec, describe
 from pts_torchrl.trainers.draws import DrawStream
 from pts_torchrl.trainers.factories import make_env, make_mapping as make_torch_mapping
 from pts_torchrl.trainers.runs import RunSetup
@@ -36,17 +37,17 @@ def _tiles(features):
 class ChunkedFusedRun:
     """What every fused run shares: the draw chunks, the outputs, ``advance``, results and state.
 
-    Subclasses build ``self.agent`` (with ``allocate``, ``initial_action`` and ``run_chunk``) and call
-    :meth:`_start` with its freshly allocated state.
+    Subclasses build ``self.agent`` (with ``allocate``, ``initial_action`` and ``run_chunk``) from the
+    :class:`~pts_torchrl.trainers.agent_spec.AgentSpec` and call :meth:`_start` with it.
     """
 
-    def _start(self, setup: RunSetup, state) -> None:
-        batch = setup.cfg.trials
-        self.state = state
-        self.episodes = setup.spec.episodes
-        self.steps = np.zeros((batch, self.episodes), np.int32)
-        self.returns = np.zeros((batch, self.episodes), np.float64)
-        self.draws = DrawStream(setup.spec.seed, batch, setup.cfg.engine.chunk_steps)
+    def _start(self, agent: AgentSpec) -> None:
+        self.state = self.agent.allocate(NP_DTYPES[agent.dtype], q0=agent.learner.initial_value,
+                                         psi0=1.0 if agent.ppr is None else agent.ppr.psi)
+        self.episodes = agent.episodes
+        self.steps = np.zeros((agent.trials, self.episodes), np.int32)
+        self.returns = np.zeros((agent.trials, self.episodes), np.float64)
+        self.draws = DrawStream(agent.seed, agent.trials, agent.chunk_steps)
         self.agent.initial_action(self.state, self.draws.initial().numpy())
         self.chunk = self.draws.next_chunk().numpy()
         self.finished = False
@@ -103,39 +104,34 @@ class ChunkedFusedRun:
         self.chunk, self.finished = state["chunk"].numpy().copy(), state["finished"]
 
 
+def kernel_options(agent: AgentSpec) -> dict:
+    """The shaping, PTS and PPR arguments both fused agents' ``create`` take, from the agent description."""
+    return dict(shaping=agent.shaping, beta=agent.beta, corrected=agent.corrected_selection,
+                ppr_decay=None if agent.ppr is None else agent.ppr.decay)
+
+
 class FusedRun(ChunkedFusedRun):
     """The same run as :class:`~pts_torchrl.trainers.runs.TorchRun`, computed by the fused kernels."""
 
     def __init__(self, setup: RunSetup) -> None:
-        cfg, task, learner = setup.cfg, setup.task, setup.learner
-        if task.env.name not in FUSED_ENVS or task.features.kind != "tile_coding":
+        agent = describe(setup)
+        if agent.env.name not in FUSED_ENVS or agent.features.kind != "tile_coding":
             raise ValueError(f"the fused engine runs tile-coded {sorted(FUSED_ENVS)}; use engine.backend=torch "
-                             f"for {task.env.name}")
-        if task.env.start != "fixed":
+                             f"for {agent.env.name}")
+        if agent.env.start != "fixed":
             raise ValueError("the fused engine runs fixed starts only; use engine.backend=torch for start: uniform")
-        batch = cfg.trials
-        env = make_env(task.env, batch, setup.spec.seed + 1, torch.float64)
-        name = FUSED_ENVS[task.env.name]
-        offsets = env.start_offset.numpy() if name == "mc3d" else None
-        kwargs = {}
-        if setup.uses_pts or setup.uses_ppr:
-            source_tiles = _tiles(cfg.source.features)
-            mapping = kernel_mapping(make_torch_mapping(cfg.transfer.mapping, env.n_actions), len(cfg.source.features.ranges))
-            kwargs = dict(source_weights=np.ascontiguousarray(setup.source_weights.numpy()), source_tiles=source_tiles,
-                          mapping=mapping)
-        shaping = "none"
-        if task.shaping.kind == "cart_pole_angle":
-            shaping = "state"
-            kwargs.update(potential_scale=task.shaping.scale, potential_dim=2)
-        if setup.uses_pts:
-            shaping = "static" if cfg.transfer.pts.static else "dynamic"
-            kwargs.update(beta=cfg.transfer.pts.beta, corrected=cfg.transfer.pts.corrected_selection)
-        if setup.uses_ppr:
-            kwargs.update(ppr_decay=cfg.transfer.ppr.decay)
+        env = make_env(agent.env, agent.trials, agent.env_seed, torch.float64)
+        kwargs = kernel_options(agent)
+        if agent.uses_source:
+            mapping = kernel_mapping(make_torch_mapping(agent.mapping, env.n_actions), len(agent.source_features.ranges))
+            kwargs.update(source_weights=np.ascontiguousarray(agent.source_weights.numpy()),
+                          source_tiles=_tiles(agent.source_features), mapping=mapping)
+        if agent.shaping == "state":
+            kwargs.update(potential_scale=agent.potential_scale, potential_dim=2)
+        learner = agent.learner
         self.agent = FusedAgent.create(
-            name, _tiles(task.features), batch=batch, algorithm=learner.kind, alpha=learner.alpha, gamma=learner.gamma,
-            lam=learner.lmbda, epsilon=learner.epsilon, threshold=learner.trace_threshold,
-            masspole=task.env.pole_mass or 0.1, cap=task.env.max_episode_steps,
-            start=start_states(name, batch, offsets), shaping=shaping, **kwargs)
-        self._start(setup, self.agent.allocate(NP_DTYPES[cfg.engine.dtype], q0=learner.initial_value,
-                                               psi0=cfg.transfer.ppr.psi if setup.uses_ppr else 1.0))
+            FUSED_ENVS[agent.env.name], _tiles(agent.features), batch=agent.trials, algorithm=learner.kind,
+            alpha=learner.alpha, gamma=learner.gamma, lam=learner.lmbda, epsilon=learner.epsilon,
+            threshold=learner.trace_threshold, masspole=agent.env.pole_mass or 0.1, cap=agent.env.max_episode_steps,
+            start=env.start_states().numpy(), **kwargs)
+        self._start(agent)

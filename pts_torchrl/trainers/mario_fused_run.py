@@ -3,9 +3,11 @@ from __future__ import annotations
 
 import torch
 
+from pts_torchrl.envs.mario.physics import N_ACTIONS
 from pts_torchrl.kernels.mario_agent import MarioFusedAgent
+from pts_torchrl.trainers.agent_spec import describe
 from pts_torchrl.trainers.factories import make_env, make_mapping
-from pts_torchrl.trainers.fused_run import NP_DTYPES, ChunkedFusedRun
+from pts_torchrl.trainers.fused_run import ChunkedFusedRun, kernel_options
 from pts_torchrl.trainers.runs import RunSetup
 
 
@@ -17,27 +19,20 @@ class MarioFusedRun(ChunkedFusedRun):
     """
 
     def __init__(self, setup: RunSetup) -> None:
-        cfg, task, learner = setup.cfg, setup.task, setup.learner
-        if task.env.name != "mario" or task.features.kind != "tabular":
+        agent = describe(setup)
+        if agent.env.name != "mario" or agent.features.kind != "tabular":
             raise ValueError("MarioFusedRun runs the tabular Mario tasks")
-        batch = cfg.trials
-        env = make_env(task.env, batch, setup.spec.seed + 1, torch.float64)
-        kwargs: dict = {}
-        if setup.uses_pts or setup.uses_ppr:
-            mapping = make_mapping(cfg.transfer.mapping, 12)
+        env = make_env(agent.env, agent.trials, agent.env_seed, torch.float64)
+        kwargs = kernel_options(agent)
+        if agent.uses_source:
+            mapping = make_mapping(agent.mapping, N_ACTIONS)
             if len(mapping.state_maps) != 1 or not getattr(mapping.state_maps[0], "mario_source_state", False):
                 raise ValueError("the fused Mario path needs the mario_drop_enemies mapping")
-            kwargs.update(source_weights=setup.source_weights.numpy(), chi_a=mapping.action_map.numpy(),
+            kwargs.update(source_weights=agent.source_weights.numpy(), chi_a=mapping.action_map.numpy(),
                           rho_a=mapping.reuse_actions.numpy(), rho_prob=mapping.reuse_probabilities.numpy())
-        shaping = "none"
-        if setup.uses_pts:
-            shaping = "static" if cfg.transfer.pts.static else "dynamic"
-            kwargs.update(beta=cfg.transfer.pts.beta, corrected=cfg.transfer.pts.corrected_selection)
-        if setup.uses_ppr:
-            kwargs.update(ppr_decay=cfg.transfer.ppr.decay)
+        learner = agent.learner
         self.agent = MarioFusedAgent.create(
-            env.level_tensors, env.params, batch=batch, algorithm=learner.kind, alpha=learner.alpha,
+            env.level_tensors, env.params, batch=agent.trials, algorithm=learner.kind, alpha=learner.alpha,
             gamma=learner.gamma, lam=learner.lmbda, epsilon=learner.epsilon, threshold=learner.trace_threshold,
-            shaping=shaping, **kwargs)
-        self._start(setup, self.agent.allocate(NP_DTYPES[cfg.engine.dtype], q0=learner.initial_value,
-                                               psi0=cfg.transfer.ppr.psi if setup.uses_ppr else 1.0))
+            **kwargs)
+        self._start(agent)

@@ -12,6 +12,7 @@ from pts_torchrl.config.schema import ExperimentConfig, LearnerConfig, TaskConfi
 from pts_torchrl.learners.td_lambda import TDLambda
 from pts_torchrl.modules import EpsilonGreedy, LinearQ, PolicyReuse, PolicyTransferShaping, StatePotentialShaping
 from pts_torchrl.modules.shaping import cart_pole_angle_potential
+from pts_torchrl.trainers.agent_spec import describe
 from pts_torchrl.trainers.factories import DTYPES, make_encoder, make_env, make_mapping, make_source_policy, make_task
 from pts_torchrl.trainers.online import OnlineTrainer
 
@@ -43,48 +44,38 @@ class RunSetup:
     cfg: ExperimentConfig
     source_weights: torch.Tensor | None  # [B, A_src, F_src] for transfer methods
 
-    @property
-    def uses_pts(self) -> bool:
-        return self.spec.method in ("pts", "pts+ppr")
-
-    @property
-    def uses_ppr(self) -> bool:
-        return self.spec.method in ("ppr", "pts+ppr")
-
 
 class TorchRun:
     """A run on the torch path: :class:`~pts_torchrl.trainers.OnlineTrainer` over TensorDict modules."""
 
     def __init__(self, setup: RunSetup) -> None:
-        cfg, task_cfg, learner_cfg = setup.cfg, setup.task, setup.learner
-        batch, dtype, device = cfg.trials, DTYPES[cfg.engine.dtype], torch.device(cfg.engine.device)
-        env = make_env(task_cfg.env, batch, setup.spec.seed + 1, dtype, device)
-        encoder = make_encoder(task_cfg.features, device)
+        agent = describe(setup)
+        learner_cfg, batch, dtype = agent.learner, agent.trials, DTYPES[agent.dtype]
+        device = torch.device(agent.device)
+        env = make_env(agent.env, batch, agent.env_seed, dtype, device)
+        encoder = make_encoder(agent.features, device)
         self.env = env
         task = make_task(env, encoder)
-        n_active = task_cfg.features.n_active
+        n_active = agent.features.n_active
         q = LinearQ(batch, task.n_actions, encoder.n_features, n_active, learner_cfg.initial_value, dtype=dtype,
                     device=device)
         learner = TDLambda(q, learner_cfg.kind, learner_cfg.alpha, learner_cfg.gamma, learner_cfg.lmbda,
                            learner_cfg.trace_threshold)
         behaviour, shaping = EpsilonGreedy(learner_cfg.epsilon, device=device), None
-        if task_cfg.shaping.kind == "cart_pole_angle":
-            shaping = StatePotentialShaping(cart_pole_angle_potential(task_cfg.shaping.scale), learner_cfg.gamma)
-        transfer = cfg.transfer
-        if setup.uses_pts or setup.uses_ppr:
-            source = make_source_policy(cfg.source.features, setup.source_weights.to(device))
-            mapping = make_mapping(transfer.mapping, task.n_actions, device)
-        if setup.uses_ppr:
-            behaviour = PolicyReuse(source, mapping, batch, learner_cfg.epsilon, transfer.ppr.psi, transfer.ppr.decay,
+        if agent.shaping == "state":
+            shaping = StatePotentialShaping(cart_pole_angle_potential(agent.potential_scale), learner_cfg.gamma)
+        if agent.uses_source:
+            source = make_source_policy(agent.source_features, agent.source_weights.to(device))
+            mapping = make_mapping(agent.mapping, task.n_actions, device)
+        if agent.ppr is not None:
+            behaviour = PolicyReuse(source, mapping, batch, learner_cfg.epsilon, agent.ppr.psi, agent.ppr.decay,
                                     device=device)
-        if setup.uses_pts:
-            shaping = PolicyTransferShaping(source, mapping, batch, encoder.n_features, n_active, transfer.pts.beta,
+        if agent.shaping in ("dynamic", "static"):
+            shaping = PolicyTransferShaping(source, mapping, batch, encoder.n_features, n_active, agent.beta,
                                             learner_cfg.gamma, learner_cfg.lmbda, learner_cfg.trace_threshold,
-                                            transfer.pts.static, dtype=dtype, device=device)
-        corrected = setup.uses_pts and transfer.pts.corrected_selection
-        self.trainer = OnlineTrainer(task, q, learner, behaviour, shaping,
-                                     episodes=setup.spec.episodes, seed=setup.spec.seed,
-                                     chunk_steps=cfg.engine.chunk_steps, corrected_selection=corrected)
+                                            agent.shaping == "static", dtype=dtype, device=device)
+        self.trainer = OnlineTrainer(task, q, learner, behaviour, shaping, episodes=agent.episodes, seed=agent.seed,
+                                     chunk_steps=agent.chunk_steps, corrected_selection=agent.corrected_selection)
 
     @property
     def finished(self) -> bool:

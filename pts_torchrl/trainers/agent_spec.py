@@ -1,0 +1,97 @@
+"""One resolved, typed description of the agent of a run: what both engines build, decided once.
+
+:func:`describe` turns a :class:`~pts_torchrl.trainers.runs.RunSetup` (the config, the phase, the
+method) into an :class:`AgentSpec`; :class:`~pts_torchrl.trainers.runs.TorchRun` translates it into
+TensorDict modules and :class:`~pts_torchrl.trainers.fused_run.FusedRun` /
+:class:`~pts_torchrl.trainers.mario_fused_run.MarioFusedRun` into kernel arguments. Neither
+re-decides anything: which shaping, whether selection is corrected, PPR's parameters, the learner's
+initial value and the env's seed are read from here.
+
+Example:
+    >>> import torch
+    >>> from pts_torchrl.config import load_config
+    >>> from pts_torchrl.trainers.runs import RunSetup, RunSpec
+    >>> cfg = load_config("configs/cart_pole.yaml", "quick", ["transfer.pts.static=true"])
+    >>> spec, source = RunSpec("target", 25, "pts+ppr", 7, 3), torch.zeros(20, 2, 468512)
+    >>> agent = describe(RunSetup(cfg.target, cfg.target_learner("pts+ppr"), spec, cfg, source))
+    >>> agent.shaping, agent.learner.initial_value, agent.ppr.decay, agent.env_seed
+    ('static', -1.0, 0.99, 8)
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Literal
+
+import torch
+
+from pts_torchrl.config.schema import EnvConfig, FeaturesConfig, LearnerConfig, MappingName, PPRConfig
+
+if TYPE_CHECKING:
+    from pts_torchrl.trainers.runs import RunSetup
+
+Shaping = Literal["none", "state", "dynamic", "static"]
+"""``state``: the static potential ``scale (pi - |theta|)`` (Cart Pole source); ``dynamic`` PTS learns Phi
+on ``-R_pi``; ``static`` PTS uses ``Phi = R_pi`` (Brys et al. 2015, Eq. 2)."""
+
+
+@dataclass(frozen=True)
+class AgentSpec:
+    """The agent of one run of ``trials`` trials, every choice resolved (docs/architecture.md).
+
+    Attributes:
+        env, features: the task's environment and state features.
+        learner: Q(lambda) / SARSA(lambda), with the method's initial-value override applied.
+        shaping: the reward shaping (see :data:`Shaping`); ``potential_scale`` of ``state``, ``beta``
+            (Phi's step size per active feature) of ``dynamic``.
+        corrected_selection: act greedily on ``Q + Phi`` (``Q + R_pi`` with static PTS); PTS only.
+        ppr: PPR's reuse probability and decay, ``None`` without PPR.
+        mapping, source_features, source_weights ``[B, A_src, F_src]``: the source policy and the
+            inter-task mapping (PTS and PPR; ``None`` otherwise).
+        trials, episodes, seed (of the learner's draws), env_seed, dtype, device, chunk_steps: the run.
+    """
+
+    env: EnvConfig
+    features: FeaturesConfig
+    learner: LearnerConfig
+    shaping: Shaping
+    potential_scale: float
+    beta: float
+    corrected_selection: bool
+    ppr: PPRConfig | None
+    mapping: MappingName | None
+    source_features: FeaturesConfig | None
+    source_weights: torch.Tensor | None
+    trials: int
+    episodes: int
+    seed: int
+    env_seed: int
+    dtype: Literal["float32", "float64"]
+    device: str
+    chunk_steps: int
+
+    @property
+    def uses_source(self) -> bool:
+        """Whether the agent reads the source policy (PTS or PPR)."""
+        return self.shaping in ("dynamic", "static") or self.ppr is not None
+
+
+def describe(setup: RunSetup) -> AgentSpec:
+    """The agent of ``setup``: its phase's task and learner, the method's transfer options, the engine's settings."""
+    cfg, task, method = setup.cfg, setup.task, setup.spec.method
+    pts, ppr = method in ("pts", "pts+ppr"), method in ("ppr", "pts+ppr")
+    shaping: Shaping = "none"
+    if task.shaping.kind == "cart_pole_angle":
+        shaping = "state"
+    if pts:
+        shaping = "static" if cfg.transfer.pts.static else "dynamic"
+    transfer = pts or ppr
+    if transfer and setup.source_weights is None:
+        raise ValueError(f"method {method!r} needs the source policy's weights (RunSetup.source_weights)")
+    return AgentSpec(
+        env=task.env, features=task.features, learner=setup.learner, shaping=shaping,
+        potential_scale=task.shaping.scale, beta=cfg.transfer.pts.beta,
+        corrected_selection=pts and cfg.transfer.pts.corrected_selection, ppr=cfg.transfer.ppr if ppr else None,
+        mapping=cfg.transfer.mapping if transfer else None, source_features=cfg.source.features if transfer else None,
+        source_weights=setup.source_weights if transfer else None, trials=cfg.trials, episodes=setup.spec.episodes,
+        seed=setup.spec.seed, env_seed=setup.spec.seed + 1, dtype=cfg.engine.dtype, device=cfg.engine.device,
+        chunk_steps=cfg.engine.chunk_steps)
