@@ -31,6 +31,7 @@ from pts_torchrl.kernels.physics import env_step
 from pts_torchrl.kernels.step import SHAPING_DYNAMIC, SHAPING_STATE, SHAPING_STATIC, shape_and_update
 from pts_torchrl.kernels.tiles import TileParams, tile_features
 from pts_torchrl.kernels.traces import trace_clear
+from pts_torchrl.modules.draw_slots import NEXT, RESET
 
 class EnvParams(NamedTuple):
     env: int  # physics.MC2D | MC3D | CART_POLE
@@ -146,7 +147,7 @@ def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, acti
         tile_features(tiles, s_next, x_next)
         linear_values(w, x_next, q_next)
         _selection(q_next, pot, s_next, x_next, pw, shaping, lp.corrected, src, w_src, sc, q_sel)
-        a_next = behave(q_sel, s_next, u[0], lp.epsilon, use_ppr, ps, src, w_src, sc.s_src, sc.x_src, sc.q_src)
+        a_next = behave(q_sel, s_next, u[NEXT], lp.epsilon, use_ppr, ps, src, w_src, sc.s_src, sc.x_src, sc.q_src)
         greedy = q_next[a_next] == max_value(q_next)
         if dynamic or static:
             r_pi_all(src, w_src, s, sc.s_src, sc.x_src, sc.q_src, r_s)
@@ -173,7 +174,7 @@ def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, acti
             tile_features(tiles, s_next, x_next)
             linear_values(w, x_next, q_next)
             _selection(q_next, pot, s_next, x_next, pw, shaping, lp.corrected, src, w_src, sc, q_sel)
-            a_next = behave(q_sel, s_next, u[1], lp.epsilon, use_ppr, ps, src, w_src, sc.s_src, sc.x_src,
+            a_next = behave(q_sel, s_next, u[RESET], lp.epsilon, use_ppr, ps, src, w_src, sc.s_src, sc.x_src,
                             sc.q_src)
         s, s_next = s_next, s
         x, x_next = x_next, x

@@ -1,7 +1,7 @@
 """Linear values, epsilon-greedy, source policy, R_pi and PPR for one trial (numba scalars).
 
-Draw slots (docs/architecture.md, *Behaviour and random draws*): 0 ``u_reuse``, 1 ``u_chi``,
-2 ``u_rho``, 3 ``u_explore``, 4 ``u_action``, 5 ``u_tie``.
+Draw slots: :mod:`pts_torchrl.modules.draw_slots` (``u_reuse``, ``u_chi``, ``u_rho``, ``u_explore``,
+``u_action``, ``u_tie``).
 
 - epsilon-greedy: ``u_explore < epsilon`` -> ``floor(u_action A)``; else the ``floor(u_tie n_ties)``-th
   maximising action in index order.
@@ -20,9 +20,8 @@ import numpy as np
 
 from pts_torchrl.kernels._jit import leaf
 from pts_torchrl.kernels.tiles import TileParams, tile_features
+from pts_torchrl.modules.draw_slots import N_DRAWS, U_ACTION, U_CHI, U_EXPLORE, U_REUSE, U_RHO, U_TIE  # noqa: F401
 
-U_REUSE, U_CHI, U_RHO, U_EXPLORE, U_ACTION, U_TIE = 0, 1, 2, 3, 4, 5
-N_DRAWS = 6
 
 
 class SourceParams(NamedTuple):

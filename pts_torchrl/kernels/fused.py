@@ -31,13 +31,14 @@ import numpy as np
 from pts_torchrl.kernels.agent import (
     EnvParams, LearnerParams, ShapingParams, Traces, initial_action_kernel, run_chunk_kernel,
 )
-from pts_torchrl.kernels.behaviour import N_DRAWS, SourceParams
+from pts_torchrl.kernels.behaviour import SourceParams
 from pts_torchrl.kernels.buffers import allocate_traces, as_draws, check_outputs, check_traces, expect
 from pts_torchrl.kernels.mappings import Mapping, identity_mapping
 from pts_torchrl.kernels.physics import CART_POLE, EPISODE_CAP, MC2D, MC3D, N_ACTIONS, STATE_DIM, env_params
 from pts_torchrl.kernels.step import SHAPING_DYNAMIC, SHAPING_NONE, SHAPING_STATE, SHAPING_STATIC
 from pts_torchrl.kernels.tiles import TileParams, make_tiles
 from pts_torchrl.kernels.traces import trace_capacity
+from pts_torchrl.modules.draw_slots import N_DRAWS
 
 EnvName = Literal["mc2d", "mc3d", "cart_pole"]
 Algorithm = Literal["q_lambda", "sarsa_lambda"]

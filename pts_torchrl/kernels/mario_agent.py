@@ -34,11 +34,10 @@ from pts_torchrl.kernels.buffers import allocate_traces, as_draws, check_outputs
 from pts_torchrl.kernels.mario_game import (
     MarioArrays, MarioLevelArrays, _index_of, _reset, _row, _tick, level_arrays, mario_arrays, source_state,
 )
-from pts_torchrl.kernels.behaviour import (
-    N_DRAWS, U_REUSE, U_RHO, U_TIE, epsilon_greedy, greedy_tie, linear_values, max_value, pick_in_row,
-)
+from pts_torchrl.kernels.behaviour import epsilon_greedy, greedy_tie, linear_values, max_value, pick_in_row
 from pts_torchrl.kernels.step import SHAPING_DYNAMIC, SHAPING_NONE, SHAPING_STATIC, shape_and_update
 from pts_torchrl.kernels.traces import trace_capacity, trace_clear
+from pts_torchrl.modules.draw_slots import N_DRAWS, NEXT, RESET, U_ACTION, U_EXPLORE, U_REUSE, U_RHO, U_TIE
 
 _SHAPING_IDS = {"none": SHAPING_NONE, "dynamic": SHAPING_DYNAMIC, "static": SHAPING_STATIC}
 NO_CAP = np.iinfo(np.int64).max
@@ -88,7 +87,7 @@ def behave(q_sel, index, u, epsilon, use_ppr, psi, src, w_src, q_src):
         source_values(w_src, source_state(index), q_src)
         a_src = greedy_tie(q_src, u[U_TIE])
         return src.rho_a[a_src, pick_in_row(src.rho_cum, a_src, u[U_RHO])]
-    return epsilon_greedy(q_sel, epsilon, u[3], u[4], u[U_TIE])
+    return epsilon_greedy(q_sel, epsilon, u[U_EXPLORE], u[U_ACTION], u[U_TIE])
 
 
 @leaf
@@ -156,7 +155,7 @@ def _run_trial(b, lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, epis
         x_next[0] = _index_of(row, max_fb)
         linear_values(w, x_next, q_next)
         _selection(q_next, pot, x_next, pw, lp, src, w_src, q_src, q_sel)
-        a_next = behave(q_sel, x_next[0], u[0], lp.epsilon, use_ppr, ps, src, w_src, q_src)
+        a_next = behave(q_sel, x_next[0], u[NEXT], lp.epsilon, use_ppr, ps, src, w_src, q_src)
         greedy = q_next[a_next] == max_value(q_next)
         if dynamic or static:
             r_pi_all(src, w_src, x[0], q_src, r_s)
@@ -180,7 +179,7 @@ def _run_trial(b, lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, epis
             x_next[0] = _index_of(row, max_fb)
             linear_values(w, x_next, q_next)
             _selection(q_next, pot, x_next, pw, lp, src, w_src, q_src, q_sel)
-            a_next = behave(q_sel, x_next[0], u[1], lp.epsilon, use_ppr, ps, src, w_src, q_src)
+            a_next = behave(q_sel, x_next[0], u[RESET], lp.epsilon, use_ppr, ps, src, w_src, q_src)
         x[0] = x_next[0]
         a = a_next
         c += 1

@@ -6,9 +6,7 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from tensordict.utils import NestedKey
 
-#: Slots of the per-step uniform draws ``[B, N_DRAWS]`` (docs/architecture.md, "random draws").
-U_REUSE, U_CHI, U_RHO, U_EXPLORE, U_ACTION, U_TIE = range(6)
-N_DRAWS = 6
+from pts_torchrl.modules.draw_slots import N_DRAWS, U_ACTION, U_EXPLORE, U_TIE
 
 
 def pick(u: torch.Tensor, n: int) -> torch.Tensor:

@@ -6,7 +6,8 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from tensordict.utils import NestedKey
 
-from pts_torchrl.modules.egreedy import N_DRAWS, U_CHI, U_REUSE, U_RHO, U_TIE, epsilon_greedy, is_greedy
+from pts_torchrl.modules.draw_slots import N_DRAWS, U_CHI, U_REUSE, U_RHO, U_TIE
+from pts_torchrl.modules.egreedy import epsilon_greedy, is_greedy
 from pts_torchrl.modules.mappings import InterTaskMapping
 from pts_torchrl.modules.source_policy import SourcePolicy
 

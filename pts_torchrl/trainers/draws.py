@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import torch
 
-from pts_torchrl.modules.egreedy import N_DRAWS
+from pts_torchrl.modules.draw_slots import N_DRAWS
 
 
 class DrawStream:

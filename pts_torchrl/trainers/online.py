@@ -7,6 +7,7 @@ from typing import Callable
 import torch
 from torch import nn
 
+from pts_torchrl.modules.draw_slots import NEXT, RESET
 from pts_torchrl.modules.egreedy import is_greedy
 from pts_torchrl.modules.transition import Transition
 from pts_torchrl.trainers.draws import DrawStream
@@ -100,7 +101,7 @@ class OnlineTrainer(nn.Module):
         draws = self.draws.next_step()
         next_observation = task.observation(next_state)
         next_action, _ = self.behaviour.select(self.selection_values(next_features, next_observation, next_values),
-                                               next_observation, draws[:, 0])
+                                               next_observation, draws[:, NEXT])
         next_greedy = is_greedy(next_values, next_action)  # Watkins' cut looks at Q, whatever the selection
         total_reward = reward.to(torch.float64)
         if self.shaping is not None:
@@ -112,7 +113,7 @@ class OnlineTrainer(nn.Module):
         self.agent_steps += int(active.sum())
         if bool(done.any()):
             next_state, next_features, next_action = self._end_episodes(done, active, next_state, next_features,
-                                                                        next_action, draws[:, 1])
+                                                                        next_action, draws[:, RESET])
         self.state, self.features, self.action = next_state, next_features, next_action
 
     def _end_episodes(self, done, active, next_state, next_features, next_action, draws):
