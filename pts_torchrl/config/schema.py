@@ -228,7 +228,8 @@ class ExperimentConfig:
     Attributes:
         experiment: family name, written in the results' ``experiment`` column.
         profile: the profile applied when the file was resolved (a record; ``None`` for none).
-        seed: base seed (learner draws from ``seed``, environment from ``seed + 1``).
+        seed: base seed; each run uses ``s = derived_seed(seed, label)`` (learner draws from ``s``,
+            environment from ``s + 1``; ``trainers/experiment.py``).
         trials: independent trials B per curve.
         checkpoint_every_s: wall-clock seconds between checkpoints; 0 disables checkpoints.
         engine: how trials are run.
