@@ -64,7 +64,8 @@ def test_source_runs_of_different_lengths_share_their_prefix(tmp_path):
 @pytest.mark.parametrize("backend", ["fused", "torch"])
 def test_a_run_restored_from_its_state_finishes_like_an_uninterrupted_one(backend):
     torch.set_num_threads(1)
-    cfg = tiny("mountain_car.yaml", "engine.chunk_steps=64", f"engine.backend={backend}", "source.env.max_episode_steps=300")
+    # 100-step chunks: the torch path (64 steps per advance) is interrupted inside a chunk, at row 28
+    cfg = tiny("mountain_car.yaml", "engine.chunk_steps=100", f"engine.backend={backend}", "source.env.max_episode_steps=300")
     spec = RunSpec("source", 0, "base", 7, 6)
     make = FusedRun if backend == "fused" else TorchRun
     reference = make(RunSetup(cfg.source, cfg.source.learner, spec, cfg, None))
@@ -75,6 +76,7 @@ def test_a_run_restored_from_its_state_finishes_like_an_uninterrupted_one(backen
     interrupted.advance(0.0)
     assert not interrupted.finished
     state = interrupted.state_dict()
+    assert backend == "fused" or state["draws"]["row"] == 28
     resumed = make(RunSetup(cfg.source, cfg.source.learner, spec, cfg, None))
     resumed.load_state_dict(state)
     while not resumed.finished:

@@ -102,3 +102,17 @@ def test_pts_is_the_same_beside_an_mlp_q_head():
         state, action = restart, torch.where(terminated, first, next_action)
     assert torch.equal(pts_mlp.phi.weight, pts_linear.phi.weight) and bool(pts_mlp.phi.weight.any())
     assert any(not torch.equal(p, p0) for p, p0 in zip(mlp.parameters(), initial))
+
+
+def test_the_state_potential_at_a_terminal_step_is_minus_phi_of_s():
+    """F = gamma Phi(s') - Phi(s) on a continuing step, F = -Phi(s) when s' is terminal (Phi(terminal) = 0)."""
+    from pts_torchrl.modules import StatePotentialShaping
+    from pts_torchrl.modules.shaping import cart_pole_angle_potential
+
+    shaping = StatePotentialShaping(cart_pole_angle_potential(100.0), gamma=0.9)
+    obs = torch.tensor([[0.0, 0.0, 0.1, 0.0], [0.0, 0.0, -0.2, 0.0]], dtype=torch.float64)
+    next_obs = torch.tensor([[0.0, 0.0, 0.15, 0.0], [0.0, 0.0, -0.25, 0.0]], dtype=torch.float64)
+    f = shaping.shaping(obs, next_obs, torch.tensor([False, True]))
+    phi = 100.0 * (torch.pi - obs[:, 2].abs())
+    assert f[0].item() == 0.9 * 100.0 * (torch.pi - 0.15) - phi[0].item()
+    assert f[1].item() == -phi[1].item()
