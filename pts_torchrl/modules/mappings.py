@@ -5,23 +5,56 @@ state alternatives; PPR samples one alternative of each.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import torch
+from torch import nn
 
 StateMap = Callable[[torch.Tensor], torch.Tensor]
 
 
-def select_dims(dims: Sequence[int]) -> StateMap:
+class SelectDims(nn.Module):
+    """chi_S that keeps the observation dimensions ``dims`` (in that order); ``dims`` is a buffer."""
+
+    def __init__(self, dims: Sequence[int], device: torch.device | str | None = None) -> None:
+        super().__init__()
+        self.register_buffer("dims", torch.as_tensor(list(dims), dtype=torch.int64, device=device), persistent=False)
+
+    def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        return observation.index_select(-1, self.dims)
+
+
+class IdentityState(nn.Module):
+    """chi_S of tasks that share their observations."""
+
+    def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        return observation
+
+
+class MarioDropEnemies(nn.Module):
+    """chi_S of Mario: the enemy part of the tabular state index set to "none"
+    (:func:`~pts_torchrl.envs.mario.abstraction.mario_source_state`)."""
+
+    def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        from pts_torchrl.envs.mario.abstraction import mario_source_state
+
+        return mario_source_state(observation)
+
+
+class CallableStateMap(nn.Module):
+    """Any function of observations as chi_S (the torch path only: the fused path needs the classes above)."""
+
+    def __init__(self, fn: StateMap) -> None:
+        super().__init__()
+        self.fn = fn
+
+    def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        return self.fn(observation)
+
+
+def select_dims(dims: Sequence[int], device: torch.device | str | None = None) -> SelectDims:
     """A state map that keeps the observation dimensions ``dims`` (in that order)."""
-    index = list(dims)
-
-    def state_map(observation: torch.Tensor) -> torch.Tensor:
-        return observation[..., index]
-
-    state_map.dims = tuple(index)  # type: ignore[attr-defined]
-    return state_map
+    return SelectDims(dims, device)
 
 
 def pick_alternative(cumulative: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
@@ -37,16 +70,19 @@ def _cumulative(probabilities: torch.Tensor, what: str) -> torch.Tensor:
     return cumulative
 
 
-@dataclass(frozen=True)
-class InterTaskMapping:
-    """Mappings between a target task and a source task.
+class InterTaskMapping(nn.Module):
+    """Mappings between a target task and a source task, as an explicit module: ``.to(device)`` moves them.
 
     Args:
         state_maps: chi_S alternatives, each mapping target observations ``[B, d_t]`` to source
-            observations ``[B, d_s]``; ``state_probabilities`` their probabilities.
+            observations ``[B, d_s]`` (:class:`SelectDims`, :class:`IdentityState`,
+            :class:`MarioDropEnemies`; another callable is wrapped in :class:`CallableStateMap`);
+            ``state_probabilities`` their probabilities.
         action_map: chi_A, ``[n_target_actions]`` int64: the source action of each target action.
         reuse_actions: rho_A, ``[n_source_actions, n_alt]``: target alternatives of each source action,
             with ``reuse_probabilities`` of the same shape (rows sum to 1).
+
+    The index and probability tensors are (non-persistent) buffers, so a checkpoint does not hold them.
 
     Example:
         >>> m = mountain_car_3d_to_2d()
@@ -56,19 +92,20 @@ class InterTaskMapping:
         (2, [1, 3])
     """
 
-    state_maps: tuple[StateMap, ...]
-    state_probabilities: torch.Tensor
-    action_map: torch.Tensor
-    reuse_actions: torch.Tensor
-    reuse_probabilities: torch.Tensor
-
-    def __post_init__(self) -> None:
-        if len(self.state_maps) != self.state_probabilities.shape[-1]:
+    def __init__(self, *, state_maps: Sequence[StateMap], state_probabilities: torch.Tensor, action_map: torch.Tensor,
+                 reuse_actions: torch.Tensor, reuse_probabilities: torch.Tensor) -> None:
+        super().__init__()
+        if len(state_maps) != state_probabilities.shape[-1]:
             raise ValueError("one probability per state-mapping alternative is needed")
-        if self.reuse_actions.shape != self.reuse_probabilities.shape:
+        if reuse_actions.shape != reuse_probabilities.shape:
             raise ValueError("reuse_actions and reuse_probabilities must have the same shape [n_source_actions, n_alt]")
-        object.__setattr__(self, "state_cumulative", _cumulative(self.state_probabilities, "state-mapping"))
-        object.__setattr__(self, "reuse_cumulative", _cumulative(self.reuse_probabilities, "rho_A"))
+        self.state_maps = nn.ModuleList(m if isinstance(m, nn.Module) else CallableStateMap(m) for m in state_maps)
+        buffers = {"state_probabilities": state_probabilities, "action_map": action_map, "reuse_actions": reuse_actions,
+                   "reuse_probabilities": reuse_probabilities,
+                   "state_cumulative": _cumulative(state_probabilities, "state-mapping"),
+                   "reuse_cumulative": _cumulative(reuse_probabilities, "rho_A")}
+        for name, value in buffers.items():
+            self.register_buffer(name, value, persistent=False)
 
     @property
     def n_target_actions(self) -> int:
@@ -97,7 +134,7 @@ def _tensor(values, dtype, device) -> torch.Tensor:
 def identity_mapping(n_actions: int, device: torch.device | str | None = None) -> InterTaskMapping:
     """Source and target share states and actions (Cart Pole -> Heavy Cart Pole)."""
     return InterTaskMapping(
-        state_maps=(lambda observation: observation,),
+        state_maps=(IdentityState(),),
         state_probabilities=_tensor([1.0], torch.float64, device),
         action_map=torch.arange(n_actions, device=device),
         reuse_actions=torch.arange(n_actions, device=device)[:, None],
@@ -114,7 +151,7 @@ def mountain_car_3d_to_2d(device: torch.device | str | None = None) -> InterTask
     2 East, 3 South, 4 North.)
     """
     return InterTaskMapping(
-        state_maps=(select_dims([0, 1]), select_dims([2, 3])),
+        state_maps=(SelectDims([0, 1], device), SelectDims([2, 3], device)),
         state_probabilities=_tensor([0.5, 0.5], torch.float64, device),
         action_map=_tensor([1, 0, 2, 0, 2], torch.int64, device),
         reuse_actions=_tensor([[1, 3], [0, 0], [2, 4]], torch.int64, device),
@@ -135,14 +172,8 @@ def mario_drop_enemies(n_actions: int = 12, device: torch.device | str | None = 
         >>> m.state_maps[0](torch.tensor([[442 * 5 + 17]])).tolist(), m.n_target_actions
         ([[2651]], 12)
     """
-    from pts_torchrl.envs.mario.abstraction import mario_source_state
-
-    def drop_enemies(observation: torch.Tensor) -> torch.Tensor:
-        return mario_source_state(observation)
-
-    drop_enemies.mario_source_state = True  # type: ignore[attr-defined]
     return InterTaskMapping(
-        state_maps=(drop_enemies,),
+        state_maps=(MarioDropEnemies(),),
         state_probabilities=_tensor([1.0], torch.float64, device),
         action_map=torch.arange(n_actions, device=device),
         reuse_actions=torch.arange(n_actions, device=device)[:, None],

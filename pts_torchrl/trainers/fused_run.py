@@ -9,6 +9,7 @@ import torch
 
 from pts_torchrl.kernels import FusedAgent, Mapping, make_mapping, make_tiles
 from pts_torchrl.modules import InterTaskMapping
+from pts_torchrl.modules.mappings import IdentityState, SelectDims
 from pts_torchrl.trainers.agent_spec import AgentSpec, describe
 from pts_torchrl.trainers.draws import DrawStream
 from pts_torchrl.trainers.factories import make_env, make_mapping as make_torch_mapping
@@ -19,13 +20,22 @@ NP_DTYPES = {"float32": np.float32, "float64": np.float64}
 
 
 def kernel_mapping(mapping: InterTaskMapping, n_dims: int) -> Mapping:
-    """The fused path's arrays for an :class:`InterTaskMapping` whose state maps select dimensions."""
-    dims = [getattr(state_map, "dims", None) for state_map in mapping.state_maps]
-    if any(d is None for d in dims) and len(dims) > 1:
-        raise ValueError("the fused path needs state maps that select observation dimensions (select_dims)")
-    dims = [list(range(n_dims)) if d is None else list(d) for d in dims]
-    return make_mapping(dims, mapping.state_probabilities.numpy(), mapping.action_map.numpy(),
-                        mapping.reuse_actions.numpy(), mapping.reuse_probabilities.numpy())
+    """The fused path's arrays for an :class:`InterTaskMapping` whose state maps select dimensions.
+
+    :class:`~pts_torchrl.modules.mappings.SelectDims` gives its ``dims``, an
+    :class:`~pts_torchrl.modules.mappings.IdentityState` all ``n_dims``; any other state map is refused.
+    """
+    dims = []
+    for state_map in mapping.state_maps:
+        if isinstance(state_map, SelectDims):
+            dims.append(state_map.dims.tolist())
+        elif isinstance(state_map, IdentityState):
+            dims.append(list(range(n_dims)))
+        else:
+            raise ValueError("the fused path maps states by SelectDims or IdentityState, not "
+                             f"{type(state_map).__name__}; use engine.backend=torch")
+    return make_mapping(dims, mapping.state_probabilities.cpu().numpy(), mapping.action_map.cpu().numpy(),
+                        mapping.reuse_actions.cpu().numpy(), mapping.reuse_probabilities.cpu().numpy())
 
 
 def _tiles(features):
@@ -123,7 +133,8 @@ class FusedRun(ChunkedFusedRun):
         env = make_env(agent.env, agent.trials, agent.env_seed, torch.float64)
         kwargs = kernel_options(agent)
         if agent.uses_source:
-            mapping = kernel_mapping(make_torch_mapping(agent.mapping, env.n_actions), len(agent.source_features.ranges))
+            n_dims = len(agent.source_features.ranges)
+            mapping = kernel_mapping(make_torch_mapping(agent.mapping, env.n_actions), n_dims)
             kwargs.update(source_weights=np.ascontiguousarray(agent.source_weights.numpy()),
                           source_tiles=_tiles(agent.source_features), mapping=mapping)
         if agent.shaping == "state":

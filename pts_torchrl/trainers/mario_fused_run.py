@@ -5,6 +5,7 @@ import torch
 
 from pts_torchrl.envs.mario.physics import N_ACTIONS
 from pts_torchrl.kernels.mario_agent import MarioFusedAgent
+from pts_torchrl.modules.mappings import MarioDropEnemies
 from pts_torchrl.trainers.agent_spec import describe
 from pts_torchrl.trainers.factories import make_env, make_mapping
 from pts_torchrl.trainers.fused_run import ChunkedFusedRun, kernel_options
@@ -26,7 +27,7 @@ class MarioFusedRun(ChunkedFusedRun):
         kwargs = kernel_options(agent)
         if agent.uses_source:
             mapping = make_mapping(agent.mapping, N_ACTIONS)
-            if len(mapping.state_maps) != 1 or not getattr(mapping.state_maps[0], "mario_source_state", False):
+            if len(mapping.state_maps) != 1 or not isinstance(mapping.state_maps[0], MarioDropEnemies):
                 raise ValueError("the fused Mario path needs the mario_drop_enemies mapping")
             kwargs.update(source_weights=agent.source_weights.numpy(), chi_a=mapping.action_map.numpy(),
                           rho_a=mapping.reuse_actions.numpy(), rho_prob=mapping.reuse_probabilities.numpy())

@@ -8,6 +8,7 @@ from transfer_mdp import RandomMDP
 from pts_torchrl.learners import TDLambda
 from pts_torchrl.modules import (GreedySourcePolicy, LinearQ, PolicyReuse, PolicyTransferShaping, TileCoder,
                                  epsilon_greedy, identity_mapping, is_greedy, mountain_car_3d_to_2d)
+from pts_torchrl.modules.mappings import mario_drop_enemies
 from pts_torchrl.trainers.online import OnlineTrainer
 
 MC_RANGES = [(-1.2, 0.6), (-0.07, 0.07)]
@@ -119,3 +120,28 @@ def test_ppr_psi_decays_once_per_finished_episode_of_each_trial(decay):
         differed |= bool((ppr.psi != ppr.psi[0]).any())
     assert seen == set(range(episodes + 1)) and differed  # every count reached; trials out of step
     assert torch.allclose(ppr.psi, torch.full((trials,), decay ** episodes, dtype=torch.float64), rtol=1e-12, atol=0.0)
+
+
+@pytest.mark.parametrize("factory", [lambda: identity_mapping(3), mountain_car_3d_to_2d, mario_drop_enemies])
+def test_a_mapping_moved_with_to_has_every_tensor_on_the_new_device(factory):
+    mapping = factory()
+    tensors = dict(mapping.named_buffers())
+    assert {"action_map", "reuse_actions", "reuse_probabilities", "state_cumulative"} <= set(tensors)
+    moved = mapping.to("meta")
+    assert moved is mapping and all(t.device.type == "meta" for _, t in mapping.named_buffers())
+    assert len(dict(mapping.named_buffers())) == len(tensors)
+    assert mapping.state_dict() == {}  # constants, not checkpointed state
+
+
+def test_the_fused_translation_refuses_a_state_map_it_cannot_run():
+    from pts_torchrl.modules import InterTaskMapping
+    from pts_torchrl.trainers.fused_run import kernel_mapping
+
+    one = torch.ones(1, dtype=torch.float64)
+    custom = InterTaskMapping(state_maps=(lambda obs: obs.flip(-1),), state_probabilities=one,
+                              action_map=torch.arange(3), reuse_actions=torch.arange(3)[:, None],
+                              reuse_probabilities=torch.ones(3, 1, dtype=torch.float64))
+    with pytest.raises(ValueError, match="SelectDims or IdentityState, not CallableStateMap"):
+        kernel_mapping(custom, 2)
+    assert kernel_mapping(identity_mapping(3), 2).chi_dims.tolist() == [[0, 1]]
+    assert kernel_mapping(mountain_car_3d_to_2d(), 2).chi_dims.tolist() == [[0, 1], [2, 3]]
