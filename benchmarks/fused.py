@@ -38,7 +38,7 @@ CP_LO, CP_HI = [-2.4, -6.0, -TH, -6.0], [2.4, 6.0, TH, 6.0]
 
 
 def _train(agent: FusedAgent, q0: float, episodes: int, gen: torch.Generator, dtype) -> np.ndarray:
-    st = agent.allocate(dtype=dtype, q0=q0)
+    st = agent.allocate(dtype=dtype, initial_value=q0)
     agent.initial_action(st, torch.rand((agent.batch, 6), generator=gen, dtype=torch.float64).numpy())
     steps = np.zeros((agent.batch, episodes), np.int32)
     rets = np.zeros((agent.batch, episodes))
@@ -55,29 +55,29 @@ def build(case: str, batch: int, gen: torch.Generator, dtype):
     """The target agent of ``case`` and its q0."""
     if case == "mc2d_q_lambda":
         return FusedAgent.create("mc2d", make_tiles(14, 10, MC_LO, MC_HI), batch=batch, algorithm="q_lambda",
-                                 alpha=0.1 / 14, gamma=1.0, lam=0.95, epsilon=0.1), -250.0
+                                 alpha=0.1 / 14, gamma=1.0, lmbda=0.95, epsilon=0.1), -250.0
     if case == "mc3d_sarsa_pts_ppr":
         src_tiles = make_tiles(14, 10, MC_LO, MC_HI)
         src = FusedAgent.create("mc2d", src_tiles, batch=batch, algorithm="q_lambda", alpha=0.1 / 14, gamma=1.0,
-                                lam=0.95, epsilon=0.1)
+                                lmbda=0.95, epsilon=0.1)
         w = _train(src, -250.0, 25, gen, dtype)
         tiles = make_tiles(14, 10, [MC_LO[0], MC_LO[1], MC_LO[0], MC_LO[1]], [MC_HI[0], MC_HI[1], MC_HI[0], MC_HI[1]])
         return FusedAgent.create("mc3d", tiles, batch=batch, algorithm="sarsa_lambda", alpha=0.2 / 14, gamma=1.0,
-                                 lam=0.95, epsilon=0.05, shaping="dynamic", beta=0.5 / 14, source_weights=w,
+                                 lmbda=0.95, epsilon=0.05, shaping="dynamic", beta=0.5 / 14, source_weights=w,
                                  source_tiles=src_tiles, mapping=mountain_car_3d_from_2d(), ppr_decay=0.99), -250.0
     tiles = make_tiles(32, 10, CP_LO, CP_HI)
     src = FusedAgent.create("cart_pole", tiles, batch=batch, algorithm="q_lambda", alpha=0.05 / 32, gamma=1.0,
-                            lam=0.95, epsilon=0.05, shaping="state", potential_scale=100.0)
+                            lmbda=0.95, epsilon=0.05, shaping="state", potential_scale=100.0)
     w = _train(src, 0.0, 25, gen, dtype)
     return FusedAgent.create("cart_pole", tiles, batch=batch, algorithm="q_lambda", alpha=0.05 / 32, gamma=1.0,
-                             lam=0.95, epsilon=0.05, masspole=1.0, shaping="dynamic", beta=0.5 / 32, source_weights=w,
-                             source_tiles=tiles, mapping=identity_mapping(4, 2)), 0.0
+                             lmbda=0.95, epsilon=0.05, pole_mass=1.0, shaping="dynamic", beta=0.5 / 32,
+                             source_weights=w, source_tiles=tiles, mapping=identity_mapping(4, 2)), 0.0
 
 
 def run_case(case: str, batch: int, rows: int, chunks: int, dtype) -> dict:
     gen = torch.Generator().manual_seed(0)
     agent, q0 = build(case, batch, gen, dtype)
-    st = agent.allocate(dtype=dtype, q0=q0)
+    st = agent.allocate(dtype=dtype, initial_value=q0)
     agent.initial_action(st, torch.rand((batch, 6), generator=gen, dtype=torch.float64).numpy())
     many = 5000
     steps = np.zeros((batch, many), np.int32)

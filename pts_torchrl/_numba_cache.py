@@ -1,12 +1,13 @@
 """Numba's on-disk cache keyed on the whole source of the project's compiled code, not one file.
 
 Numba stamps a cached function with the content hash of *its own* file, but a compiled function
-carries the code of every helper it calls: with the default stamp, editing only ``kernels/traces.py``
-kept the cached ``agent._run_trial`` alive and the old code ran. Here every function defined in
-:data:`SOURCES` (the ``kernels`` package and the Mario numba step) is stamped with one hash of all of
-them, so an edit anywhere recompiles everything that may include it. Import this module before any
-of those files' decorators run (``kernels/_jit.py`` and ``envs/mario/physics_numba.py`` do). Where
-numba lacks the cache-locator API, :data:`CACHE` is ``False`` and the functions compile per process.
+carries the code of every helper it calls: with the default stamp, editing only
+``kernels/traces.py`` kept the cached ``agent._run_trial`` alive and the old code ran. Here every
+function defined in :data:`SOURCES` (the ``kernels`` package, the Mario numba step, the Mountain Car
+parameter files) is stamped with one hash of all of them, so an edit anywhere recompiles everything
+that may include it. Import this module before any of those files' decorators run
+(``kernels/_jit.py`` and ``envs/mario/physics_numba.py`` do). Where numba lacks the cache-locator
+API, :data:`CACHE` is ``False`` and the functions compile per process.
 """
 from __future__ import annotations
 
@@ -16,8 +17,10 @@ from pathlib import Path
 
 _ROOT = Path(__file__).resolve().parent
 SOURCES: tuple[Path, ...] = (*sorted((_ROOT / "kernels").glob("*.py")), _ROOT / "envs" / "mario" / "physics_numba.py",
+                             _ROOT / "envs" / "mountain_car.py", _ROOT / "envs" / "mountain_car_3d.py",
                              Path(__file__).resolve())
-"""The files whose numba functions share one source stamp."""
+"""The files whose numba functions share one source stamp (with the env files whose ``*Params`` defaults the
+kernels compile in as constants)."""
 
 
 def source_stamp(files: tuple[Path, ...] = SOURCES) -> str:

@@ -44,10 +44,10 @@ class LearnerParams(NamedTuple):
     sarsa: bool  # False: Watkins Q(lambda)
     alpha: float
     gamma: float
-    lam: float
+    lmbda: float
     epsilon: float
-    threshold: float
-    corrected: bool  # greedy choice on Q + Phi (dynamic or static PTS)
+    trace_threshold: float
+    corrected_selection: bool  # greedy choice on Q + Phi (dynamic or static PTS)
 
 
 class ShapingParams(NamedTuple):
@@ -83,9 +83,9 @@ def _scratch(src):
 
 
 @leaf
-def _selection(q, pot, s, x, pw, shaping, corrected, src, w_src, sc, out):
+def _selection(q, pot, s, x, pw, shaping, corrected_selection, src, w_src, sc, out):
     """Values the greedy choice uses: ``q``, or ``q + Phi(x, .)`` when corrected (dynamic or static PTS)."""
-    if not corrected or shaping.mode not in (SHAPING_DYNAMIC, SHAPING_STATIC):
+    if not corrected_selection or shaping.mode not in (SHAPING_DYNAMIC, SHAPING_STATIC):
         for a in range(q.shape[0]):
             out[a] = q[a]
         return
@@ -146,7 +146,7 @@ def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, acti
         cont = 0.0 if term else 1.0
         tile_features(tiles, s_next, x_next)
         linear_values(w, x_next, q_next)
-        _selection(q_next, pot, s_next, x_next, pw, shaping, lp.corrected, src, w_src, sc, q_sel)
+        _selection(q_next, pot, s_next, x_next, pw, shaping, lp.corrected_selection, src, w_src, sc, q_sel)
         a_next = behave(q_sel, s_next, u[NEXT], lp.epsilon, use_ppr, ps, src, w_src, sc.s_src, sc.x_src, sc.q_src)
         greedy = q_next[a_next] == max_value(q_next)
         if dynamic or static:
@@ -173,7 +173,7 @@ def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, acti
             s_next[:] = envp.start[b]
             tile_features(tiles, s_next, x_next)
             linear_values(w, x_next, q_next)
-            _selection(q_next, pot, s_next, x_next, pw, shaping, lp.corrected, src, w_src, sc, q_sel)
+            _selection(q_next, pot, s_next, x_next, pw, shaping, lp.corrected_selection, src, w_src, sc, q_sel)
             a_next = behave(q_sel, s_next, u[RESET], lp.epsilon, use_ppr, ps, src, w_src, sc.s_src, sc.x_src,
                             sc.q_src)
         s, s_next = s_next, s
@@ -223,7 +223,7 @@ def _initial_action(b, tiles, lp, shaping, src, use_ppr, state, action, theta, p
     sc = _scratch(src)
     tile_features(tiles, s, x)
     linear_values(theta[b], x, q)
-    _selection(q, pot, s, x, phi[b], shaping, lp.corrected, src, src.weights[b], sc, q_sel)
+    _selection(q, pot, s, x, phi[b], shaping, lp.corrected_selection, src, src.weights[b], sc, q_sel)
     action[b] = behave(q_sel, s, draws[b], lp.epsilon, use_ppr, psi[b], src, src.weights[b], sc.s_src, sc.x_src,
                        sc.q_src)
 

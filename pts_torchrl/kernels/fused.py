@@ -10,8 +10,8 @@ Example (Mountain Car 2D, Watkins Q(lambda), SPEC section 3):
 >>> from pts_torchrl.kernels import FusedAgent, make_tiles
 >>> tiles = make_tiles(14, 10, [-1.2, -0.07], [0.6, 0.07])
 >>> agent = FusedAgent.create("mc2d", tiles, batch=4, algorithm="q_lambda", alpha=0.1 / 14, gamma=1.0,
-...                           lam=0.95, epsilon=0.1)
->>> st = agent.allocate(q0=-250.0)
+...                           lmbda=0.95, epsilon=0.1)
+>>> st = agent.allocate(initial_value=-250.0)
 >>> rng = np.random.default_rng(0)
 >>> agent.initial_action(st, rng.random((4, 6)))
 >>> steps, returns = np.zeros((4, 3), np.int32), np.zeros((4, 3))
@@ -22,12 +22,13 @@ True
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 
+from pts_torchrl.envs.mountain_car import MountainCarParams
+from pts_torchrl.envs.mountain_car_3d import MountainCar3DParams
 from pts_torchrl.kernels.agent import (
     EnvParams, LearnerParams, ShapingParams, Traces, initial_action_kernel, run_chunk_kernel,
 )
@@ -58,12 +59,12 @@ def start_states(env: EnvName, batch: int, offsets: np.ndarray | None = None) ->
     eid = ENV_IDS[env]
     s = np.zeros((batch, STATE_DIM[eid]))
     if eid == MC2D:
-        s[:, 0] = -0.5
+        s[:, 0] = MountainCarParams().start_position
     elif eid == MC3D:
         off = np.zeros((batch, 2)) if offsets is None else np.asarray(offsets, dtype=np.float64)
         off = np.broadcast_to(off.reshape(batch, -1), (batch, 2))
-        s[:, 0] = -math.pi / 6 + off[:, 0]
-        s[:, 2] = -math.pi / 6 + off[:, 1]
+        s[:, 0] = MountainCar3DParams().start_position + off[:, 0]
+        s[:, 2] = MountainCar3DParams().start_position + off[:, 1]
     return s
 
 
@@ -120,10 +121,10 @@ class FusedAgent:
         algorithm: Algorithm,
         alpha: float,
         gamma: float,
-        lam: float,
+        lmbda: float,
         epsilon: float,
-        threshold: float = 1e-3,
-        masspole: float = 0.1,
+        trace_threshold: float = 1e-3,
+        pole_mass: float = 0.1,
         cap: int | None = None,
         start: np.ndarray | None = None,
         shaping: Shaping = "none",
@@ -134,7 +135,7 @@ class FusedAgent:
         source_tiles: TileParams | None = None,
         mapping: Mapping | None = None,
         ppr_decay: float | None = None,
-        corrected: bool = False,
+        corrected_selection: bool = False,
     ) -> FusedAgent:
         """``shaping``: "dynamic" PTS, "static" PTS (``Phi = R_pi``) or "state" (``scale (pi - |s_dim|)``).
         PTS and PPR need ``source_weights`` ``[B, A_src, F_src]``, ``source_tiles`` and ``mapping``;
@@ -156,11 +157,11 @@ class FusedAgent:
             m = identity_mapping(1, N_ACTIONS[eid])
             source = SourceParams(np.zeros((batch, 1, 1)), make_tiles(1, 1, [0.0], [1.0]), m.chi_dims,
                                   m.chi_cum, np.zeros(N_ACTIONS[eid], np.int64), m.rho_a[:1], m.rho_cum[:1])
-        learner = LearnerParams(algorithm == "sarsa_lambda", float(alpha), float(gamma), float(lam),
-                                float(epsilon), float(threshold), bool(corrected))
-        capacity = trace_capacity(tiles.n_tilings, gamma, lam, threshold, tiles.n_features)
+        learner = LearnerParams(algorithm == "sarsa_lambda", float(alpha), float(gamma), float(lmbda),
+                                float(epsilon), float(trace_threshold), bool(corrected_selection))
+        capacity = trace_capacity(tiles.n_tilings, gamma, lmbda, trace_threshold, tiles.n_features)
         return cls(
-            EnvParams(eid, int(EPISODE_CAP[eid] if cap is None else cap), env_params(eid, masspole), start),
+            EnvParams(eid, int(EPISODE_CAP[eid] if cap is None else cap), env_params(eid, pole_mass), start),
             tiles,
             learner,
             ShapingParams(_SHAPING_IDS[shaping], float(beta), float(potential_scale), int(potential_dim)),
@@ -169,8 +170,9 @@ class FusedAgent:
             capacity,
         )
 
-    def allocate(self, dtype=np.float64, q0: float = 0.0, psi0: float = 1.0) -> FusedState:
-        """Fresh state: copies at their start, weights ``q0 / n_tilings``, Phi 0, empty traces, ``psi = psi0``."""
+    def allocate(self, dtype=np.float64, initial_value: float = 0.0, psi0: float = 1.0) -> FusedState:
+        """Fresh state: copies at their start, weights ``initial_value / n_tilings``, Phi 0, empty traces,
+        ``psi = psi0``."""
         b, a, f = self.batch, self.n_actions, self.tiles.n_features
         dynamic = self.shaping.mode == SHAPING_DYNAMIC
         return FusedState(
@@ -180,7 +182,7 @@ class FusedAgent:
             ret=np.zeros(b),
             episodes=np.zeros(b, np.int64),
             cursor=np.zeros(b, np.int64),
-            theta=np.full((b, a, f), q0 / self.tiles.n_tilings, dtype=dtype),
+            theta=np.full((b, a, f), initial_value / self.tiles.n_tilings, dtype=dtype),
             traces=allocate_traces(b, self.capacity, f),
             phi=np.zeros((b, a, f) if dynamic else (b, 1, 1), dtype=dtype),
             phi_traces=allocate_traces(b, self.capacity, f) if self.own_phi_traces else allocate_traces(b, 1, 1),

@@ -47,10 +47,10 @@ class MarioLearnerParams(NamedTuple):
     sarsa: bool  # False: Watkins Q(lambda)
     alpha: float
     gamma: float
-    lam: float
+    lmbda: float
     epsilon: float
-    threshold: float
-    corrected: bool  # greedy choice on Q + Phi (PTS)
+    trace_threshold: float
+    corrected_selection: bool  # greedy choice on Q + Phi (PTS)
     shaping: int  # SHAPING_NONE | SHAPING_DYNAMIC | SHAPING_STATIC
     beta: float  # Phi's step size (dynamic PTS)
     cap: int  # trainer cap (truncation); NO_CAP for Mario's own time limit
@@ -93,7 +93,7 @@ def behave(q_sel, index, u, epsilon, use_ppr, psi, src, w_src, q_src):
 @leaf
 def _selection(q, pot, x, pw, lp, src, w_src, q_src, out):
     """Values the greedy choice uses: ``q``, or ``q + Phi(x, .)`` when corrected (dynamic or static PTS)."""
-    if not lp.corrected or lp.shaping == SHAPING_NONE:
+    if not lp.corrected_selection or lp.shaping == SHAPING_NONE:
         for a in range(q.shape[0]):
             out[a] = q[a]
         return
@@ -259,7 +259,7 @@ class MarioFusedAgent:
         >>> from pts_torchrl.envs.mario.level import level_tensors
         >>> p = MarioParams(time_limit=50)
         >>> agent = MarioFusedAgent.create(level_tensors(generate_level(0, length=40, enemies=False), p), p,
-        ...                                batch=2, algorithm="q_lambda", alpha=0.01, gamma=0.9, lam=0.5,
+        ...                                batch=2, algorithm="q_lambda", alpha=0.01, gamma=0.9, lmbda=0.5,
         ...                                epsilon=0.05)
         >>> st = agent.allocate()
         >>> rng = np.random.default_rng(0)
@@ -288,8 +288,8 @@ class MarioFusedAgent:
 
     @classmethod
     def create(cls, level: LevelTensors, params: MarioParams, *, batch: int, algorithm: str, alpha: float,
-               gamma: float, lam: float, epsilon: float, threshold: float = 1e-3, cap: int | None = None,
-               shaping: str = "none", beta: float = 0.0, corrected: bool = False,
+               gamma: float, lmbda: float, epsilon: float, trace_threshold: float = 1e-3, cap: int | None = None,
+               shaping: str = "none", beta: float = 0.0, corrected_selection: bool = False,
                source_weights: np.ndarray | None = None, chi_a: np.ndarray | None = None,
                rho_a: np.ndarray | None = None, rho_prob: np.ndarray | None = None,
                ppr_decay: float | None = None) -> MarioFusedAgent:
@@ -321,22 +321,24 @@ class MarioFusedAgent:
             raise ValueError("chi_a must map the 12 target actions, rho_a every source action")
         source = MarioSourceParams(weights, np.ascontiguousarray(chi_a, dtype=np.int64),
                                    np.ascontiguousarray(rho_a, dtype=np.int64), np.ascontiguousarray(rho_cum))
-        learner = MarioLearnerParams(algorithm == "sarsa_lambda", float(alpha), float(gamma), float(lam),
-                                     float(epsilon), float(threshold), bool(corrected), _SHAPING_IDS[shaping],
+        learner = MarioLearnerParams(algorithm == "sarsa_lambda", float(alpha), float(gamma), float(lmbda),
+                                     float(epsilon), float(trace_threshold), bool(corrected_selection),
+                                     _SHAPING_IDS[shaping],
                                      float(beta), NO_CAP if cap is None else int(cap))
-        capacity = trace_capacity(1, gamma, lam, threshold, N_STATES)
+        capacity = trace_capacity(1, gamma, lmbda, trace_threshold, N_STATES)
         initial = mario_arrays(mario_initial_state(level, params, 1))
         return cls(level_arrays(level, params), initial, learner, source, None if ppr_decay is None else float(ppr_decay),
                    capacity, int(batch))
 
-    def allocate(self, dtype=np.float64, q0: float = 0.0, psi0: float = 1.0) -> MarioFusedState:
-        """Fresh state: copies at the level's start, Q = ``q0``, Phi 0, empty traces, ``psi = psi0``."""
+    def allocate(self, dtype=np.float64, initial_value: float = 0.0, psi0: float = 1.0) -> MarioFusedState:
+        """Fresh state: copies at the level's start, Q = ``initial_value``, Phi 0, empty traces, ``psi = psi0``."""
         b, a, f = self.batch, N_ACTIONS, N_STATES
         dynamic = self.learner.shaping == SHAPING_DYNAMIC
         game = MarioArrays(*(np.ascontiguousarray(np.repeat(v, b, axis=0)) for v in self.initial))
         return MarioFusedState(
             game=game, action=np.zeros(b, np.int64), t=np.zeros(b, np.int64), ret=np.zeros(b),
-            episodes=np.zeros(b, np.int64), cursor=np.zeros(b, np.int64), theta=np.full((b, a, f), q0, dtype=dtype),
+            episodes=np.zeros(b, np.int64), cursor=np.zeros(b, np.int64),
+            theta=np.full((b, a, f), initial_value, dtype=dtype),
             traces=allocate_traces(b, self.capacity, f),
             phi=np.zeros((b, a, f) if dynamic else (b, 1, 1), dtype=dtype),
             phi_traces=allocate_traces(b, self.capacity, f) if self.own_phi_traces else allocate_traces(b, 1, 1),

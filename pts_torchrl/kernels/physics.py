@@ -19,6 +19,9 @@ import numba as nb
 import numpy as np
 
 from pts_torchrl._numba_cache import CACHE
+from pts_torchrl.envs.cart_pole import CartPoleParams
+from pts_torchrl.envs.mountain_car import MountainCarParams
+from pts_torchrl.envs.mountain_car_3d import MountainCar3DParams
 from pts_torchrl.kernels._jit import leaf
 
 MC2D = 0
@@ -29,38 +32,44 @@ STATE_DIM = {MC2D: 2, MC3D: 4, CART_POLE: 4}
 N_ACTIONS = {MC2D: 3, MC3D: 5, CART_POLE: 2}
 EPISODE_CAP = {MC2D: 5000, MC3D: 4000, CART_POLE: 1000}
 
-_MC_MIN, _MC_MAX, _MC_VMAX, _MC_GOAL = -1.2, 0.6, 0.07, 0.5
-_MC_FORCE, _MC_GRAVITY = 0.001, 0.0025
+# Mountain Car's constants from the envs' own dataclasses (2D and 3D share them; compile-time constants of
+# the kernels, so their files are part of the numba cache's source stamp, pts_torchrl/_numba_cache.py)
+_MC = MountainCarParams()
+if any(getattr(MountainCar3DParams(), f) != getattr(_MC, f)
+       for f in ("min_position", "max_position", "max_speed", "goal_position", "force", "gravity")):
+    raise RuntimeError("kernels/physics.py assumes Mountain Car 2D and 3D share their constants")
+_MC_MIN, _MC_MAX, _MC_VMAX, _MC_GOAL = _MC.min_position, _MC.max_position, _MC.max_speed, _MC.goal_position
+_MC_FORCE, _MC_GRAVITY = _MC.force, _MC.gravity
 
 # Cart Pole parameter vector layout (see ``cart_pole_params``).
 CP_GRAVITY, CP_TOTAL_MASS, CP_POLEMASS_LENGTH, CP_LENGTH, CP_MASSPOLE = 0, 1, 2, 3, 4
 CP_FORCE, CP_TAU, CP_X_THRESHOLD, CP_THETA_THRESHOLD, CP_V_MAX = 5, 6, 7, 8, 9
 
 
-def cart_pole_params(masspole: float = 0.1, *, masscart: float = 1.0, length: float = 0.5) -> np.ndarray:
-    """Cart Pole constants as a float64 vector; Heavy Cart Pole is ``masspole=1.0``.
+def cart_pole_params(params: CartPoleParams = CartPoleParams()) -> np.ndarray:
+    """The env's :class:`~pts_torchrl.envs.cart_pole.CartPoleParams` as the float64 vector the kernel reads.
 
-    >>> p = cart_pole_params(1.0)
+    >>> p = cart_pole_params(CartPoleParams(pole_mass=1.0))
     >>> float(p[CP_TOTAL_MASS]), float(p[CP_POLEMASS_LENGTH])
     (2.0, 0.5)
     """
     p = np.zeros(10)
-    p[CP_GRAVITY] = 9.8
-    p[CP_TOTAL_MASS] = masspole + masscart
-    p[CP_POLEMASS_LENGTH] = masspole * length
-    p[CP_LENGTH] = length
-    p[CP_MASSPOLE] = masspole
-    p[CP_FORCE] = 10.0
-    p[CP_TAU] = 0.02
-    p[CP_X_THRESHOLD] = 2.4
-    p[CP_THETA_THRESHOLD] = 12 * 2 * math.pi / 360
-    p[CP_V_MAX] = 6.0
+    p[CP_GRAVITY] = params.gravity
+    p[CP_TOTAL_MASS] = params.cart_mass + params.pole_mass
+    p[CP_POLEMASS_LENGTH] = params.pole_mass * params.half_length
+    p[CP_LENGTH] = params.half_length
+    p[CP_MASSPOLE] = params.pole_mass
+    p[CP_FORCE] = params.force_mag
+    p[CP_TAU] = params.tau
+    p[CP_X_THRESHOLD] = params.x_threshold
+    p[CP_THETA_THRESHOLD] = params.theta_threshold
+    p[CP_V_MAX] = params.max_speed
     return p
 
 
-def env_params(env: int, masspole: float = 0.1) -> np.ndarray:
+def env_params(env: int, pole_mass: float = 0.1) -> np.ndarray:
     """The parameter vector ``env_step`` expects (empty for Mountain Car)."""
-    return cart_pole_params(masspole) if env == CART_POLE else np.zeros(0)
+    return cart_pole_params(CartPoleParams(pole_mass=pole_mass)) if env == CART_POLE else np.zeros(0)
 
 
 @nb.njit(cache=CACHE, inline="always")

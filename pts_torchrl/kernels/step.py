@@ -39,10 +39,10 @@ def q_update(w, pw, feat, act, val, pos, count, x, a, reward, discount, q_next, 
     if shared and done:
         return trace_update_cut2(w, pw, feat, act, val, pos, count, step, step_phi)
     if shared:
-        return trace_update_decay2(w, pw, feat, act, val, pos, count, step, step_phi, gl, lp.threshold)
+        return trace_update_decay2(w, pw, feat, act, val, pos, count, step, step_phi, gl, lp.trace_threshold)
     if done or not (lp.sarsa or greedy):
         return trace_update_cut(w, feat, act, val, pos, count, step)
-    return trace_update_decay(w, feat, act, val, pos, count, step, gl, lp.threshold)
+    return trace_update_decay(w, feat, act, val, pos, count, step, gl, lp.trace_threshold)
 
 
 @leaf
@@ -58,7 +58,7 @@ def shape_and_update(w, pw, tmp, feat, act, val, pos, count, pfeat, pact, pval, 
     Then :func:`q_update` on ``r + F``.
     """
     gamma = lp.gamma
-    gl = gamma * lp.lam
+    gl = gamma * lp.lmbda
     shared = mode == SHAPING_DYNAMIC and lp.sarsa
     f_shape = 0.0
     step_phi = 0.0
@@ -72,7 +72,7 @@ def shape_and_update(w, pw, tmp, feat, act, val, pos, count, pfeat, pact, pval, 
         phi_sa = linear_value(pw, x, a)
         pcount = trace_replace(pfeat, pact, pval, ppos, pcount, x, a)
         delta_phi = -pot[a] + gamma * cont * linear_value(pw, x_next, a_next) - phi_sa
-        pcount = trace_update_decay(pw, pfeat, pact, pval, ppos, pcount, beta * delta_phi, gl, lp.threshold)
+        pcount = trace_update_decay(pw, pfeat, pact, pval, ppos, pcount, beta * delta_phi, gl, lp.trace_threshold)
         f_shape = gamma * cont * linear_value(pw, x_next, a_next) - phi_sa
     elif mode == SHAPING_STATIC or mode == SHAPING_STATE:
         f_shape = gamma * cont * pot_next[a_next] - pot[a]

@@ -14,21 +14,21 @@ from __future__ import annotations
 from pts_torchrl.kernels._jit import leaf
 
 
-def trace_capacity(n_tilings: int, gamma: float, lam: float, threshold: float, n_features: int) -> int:
+def trace_capacity(n_tilings: int, gamma: float, lmbda: float, trace_threshold: float, n_features: int) -> int:
     """Most live entries: ``n_tilings`` per step for the steps a trace of 1 survives decay, capped by ``n_features``.
 
-    A trace survives ``L`` decays while ``(gamma lambda)^L >= threshold``; the list holds ``L + 1`` steps.
+    A trace survives ``L`` decays while ``(gamma lambda)^L >= trace_threshold``; the list holds ``L + 1`` steps.
 
     >>> trace_capacity(14, 1.0, 0.95, 1e-3, 10**6)
     1890
     """
-    gl = gamma * lam
+    gl = gamma * lmbda
     if gl <= 0.0:
         return min(n_tilings, n_features)
-    if gl >= 1.0 or threshold <= 0.0:
+    if gl >= 1.0 or trace_threshold <= 0.0:
         return n_features
     value, decays = 1.0, 0
-    while value * gl >= threshold:
+    while value * gl >= trace_threshold:
         value *= gl
         decays += 1
     return min(n_tilings * (decays + 1), n_features)

@@ -52,7 +52,7 @@ class ChunkedFusedRun:
     """
 
     def _start(self, agent: AgentSpec) -> None:
-        self.state = self.agent.allocate(NP_DTYPES[agent.dtype], q0=agent.learner.initial_value,
+        self.state = self.agent.allocate(NP_DTYPES[agent.dtype], initial_value=agent.learner.initial_value,
                                          psi0=1.0 if agent.ppr is None else agent.ppr.psi)
         self.episodes = agent.episodes
         self.steps = np.zeros((agent.trials, self.episodes), np.int32)
@@ -116,7 +116,7 @@ class ChunkedFusedRun:
 
 def kernel_options(agent: AgentSpec) -> dict:
     """The shaping, PTS and PPR arguments both fused agents' ``create`` take, from the agent description."""
-    return dict(shaping=agent.shaping, beta=agent.beta, corrected=agent.corrected_selection,
+    return dict(shaping=agent.shaping, beta=agent.beta, corrected_selection=agent.corrected_selection,
                 ppr_decay=None if agent.ppr is None else agent.ppr.decay)
 
 
@@ -142,7 +142,7 @@ class FusedRun(ChunkedFusedRun):
         learner = agent.learner
         self.agent = FusedAgent.create(
             FUSED_ENVS[agent.env.name], _tiles(agent.features), batch=agent.trials, algorithm=learner.kind,
-            alpha=learner.alpha, gamma=learner.gamma, lam=learner.lmbda, epsilon=learner.epsilon,
-            threshold=learner.trace_threshold, masspole=agent.env.pole_mass or 0.1, cap=agent.env.max_episode_steps,
-            start=env.start_states().numpy(), **kwargs)
+            alpha=learner.alpha, gamma=learner.gamma, lmbda=learner.lmbda, epsilon=learner.epsilon,
+            trace_threshold=learner.trace_threshold, pole_mass=agent.env.pole_mass or 0.1,
+            cap=agent.env.max_episode_steps, start=env.start_states().numpy(), **kwargs)
         self._start(agent)

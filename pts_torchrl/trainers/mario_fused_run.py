@@ -34,6 +34,6 @@ class MarioFusedRun(ChunkedFusedRun):
         learner = agent.learner
         self.agent = MarioFusedAgent.create(
             env.level_tensors, env.params, batch=agent.trials, algorithm=learner.kind, alpha=learner.alpha,
-            gamma=learner.gamma, lam=learner.lmbda, epsilon=learner.epsilon, threshold=learner.trace_threshold,
+            gamma=learner.gamma, lmbda=learner.lmbda, epsilon=learner.epsilon, trace_threshold=learner.trace_threshold,
             **kwargs)
         self._start(agent)

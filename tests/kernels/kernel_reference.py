@@ -107,7 +107,7 @@ class RefAgent:
         return np.array([self.src.r_pi(s, a) for a in range(self.w.shape[0])])
 
     def behave(self, s, x, q, u):
-        if self.lp.corrected and self.sh.mode in (1, 2):
+        if self.lp.corrected_selection and self.sh.mode in (1, 2):
             q = q + self.potential_all(s, x)
         if self.use_ppr and u[0] < self.psi:
             return self.src.reuse(s, u)
@@ -120,8 +120,8 @@ class RefAgent:
         e[a, x] = 1.0
 
     def decay_traces(self, e):
-        e *= self.lp.gamma * self.lp.lam
-        e[e < self.lp.threshold] = 0.0
+        e *= self.lp.gamma * self.lp.lmbda
+        e[e < self.lp.trace_threshold] = 0.0
 
     def pot_state(self, s):
         return self.sh.scale * (math.pi - abs(s[self.sh.dim]))

@@ -24,29 +24,30 @@ def make_case(name, rng):
     """(agent, q0, psi0) of one configuration; integer source weights make source ties frequent."""
     if name == "mc2d_q_lambda":
         return FusedAgent.create("mc2d", make_tiles(4, 10, *MC), batch=B, algorithm="q_lambda", alpha=0.1 / 4,
-                                 gamma=1.0, lam=0.95, epsilon=0.1, cap=300), -250.0, 1.0
+                                 gamma=1.0, lmbda=0.95, epsilon=0.1, cap=300), -250.0, 1.0
     if name == "cart_pole_sarsa_state_potential":
         return FusedAgent.create("cart_pole", make_tiles(4, 4, *CP, offsets="asymmetric"), batch=B,
-                                 algorithm="sarsa_lambda", alpha=0.05 / 4, gamma=0.99, lam=0.9, epsilon=0.05,
-                                 cap=150, masspole=1.0, shaping="state", potential_scale=100.0), 0.0, 1.0
+                                 algorithm="sarsa_lambda", alpha=0.05 / 4, gamma=0.99, lmbda=0.9, epsilon=0.05,
+                                 cap=150, pole_mass=1.0, shaping="state", potential_scale=100.0), 0.0, 1.0
     src_mc = make_tiles(3, 4, *MC)
     if name == "mc3d_sarsa_pts_ppr":
         w = rng.integers(-1, 1, size=(B, 3, src_mc.n_features)).astype(np.float64)
         return FusedAgent.create("mc3d", make_tiles(3, 4, *MC3), batch=B, algorithm="sarsa_lambda", alpha=0.2 / 3,
-                                 gamma=1.0, lam=0.95, epsilon=0.05, cap=100, start=_mc3d_start(), shaping="dynamic",
+                                 gamma=1.0, lmbda=0.95, epsilon=0.05, cap=100, start=_mc3d_start(), shaping="dynamic",
                                  beta=0.5 / 3, source_weights=w, source_tiles=src_mc,
                                  mapping=mountain_car_3d_from_2d(), ppr_decay=0.9), -10.0, 1.0
     if name == "mc3d_q_lambda_static_corrected":
         w = rng.integers(-1, 1, size=(B, 3, src_mc.n_features)).astype(np.float64)
         return FusedAgent.create("mc3d", make_tiles(3, 4, *MC3), batch=B, algorithm="q_lambda", alpha=0.2 / 3,
-                                 gamma=1.0, lam=0.95, epsilon=0.1, cap=100, start=_mc3d_start(), shaping="static",
+                                 gamma=1.0, lmbda=0.95, epsilon=0.1, cap=100, start=_mc3d_start(), shaping="static",
                                  source_weights=w, source_tiles=src_mc, mapping=mountain_car_3d_from_2d(),
-                                 corrected=True), -10.0, 1.0
+                                 corrected_selection=True), -10.0, 1.0
     cp = make_tiles(3, 4, *CP)
     w = rng.normal(size=(B, 2, cp.n_features))
-    return FusedAgent.create("cart_pole", cp, batch=B, algorithm="q_lambda", alpha=0.05 / 3, gamma=1.0, lam=0.95,
-                             epsilon=0.05, masspole=1.0, cap=200, shaping="dynamic", beta=0.5 / 3, source_weights=w,
-                             source_tiles=cp, mapping=identity_mapping(4, 2), ppr_decay=0.95, corrected=True), -1.0, 0.8
+    return FusedAgent.create("cart_pole", cp, batch=B, algorithm="q_lambda", alpha=0.05 / 3, gamma=1.0, lmbda=0.95,
+                             epsilon=0.05, pole_mass=1.0, cap=200, shaping="dynamic", beta=0.5 / 3, source_weights=w,
+                             source_tiles=cp, mapping=identity_mapping(4, 2), ppr_decay=0.95,
+                             corrected_selection=True), -1.0, 0.8
 
 
 CASES = ["mc2d_q_lambda", "cart_pole_sarsa_state_potential", "mc3d_sarsa_pts_ppr", "mc3d_q_lambda_static_corrected",
@@ -57,7 +58,7 @@ CASES = ["mc2d_q_lambda", "cart_pole_sarsa_state_potential", "mc3d_sarsa_pts_ppr
 def test_fused_equals_dense_reference(name):
     rng = np.random.default_rng(CASES.index(name))
     agent, q0, psi0 = make_case(name, rng)
-    st = agent.allocate(q0=q0, psi0=psi0)
+    st = agent.allocate(initial_value=q0, psi0=psi0)
     init = rng.random((B, 6))
     refs = [RefAgent(agent, b, st.theta[b], st.phi[b], psi0, init[b]) for b in range(B)]
     agent.initial_action(st, init)

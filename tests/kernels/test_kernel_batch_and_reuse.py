@@ -17,13 +17,13 @@ SRC_TILES = make_tiles(4, 10, *MC)
 
 def mc3d_agent(batch, source_w, start, *, epsilon=0.05, ppr_decay=0.99, cap=4000):
     return FusedAgent.create("mc3d", make_tiles(4, 6, *MC3), batch=batch, algorithm="sarsa_lambda", alpha=0.2 / 4,
-                             gamma=1.0, lam=0.95, epsilon=epsilon, cap=cap, start=start, shaping="dynamic",
+                             gamma=1.0, lmbda=0.95, epsilon=epsilon, cap=cap, start=start, shaping="dynamic",
                              beta=0.5 / 4, source_weights=source_w, source_tiles=SRC_TILES, mapping=mountain_car_3d_from_2d(),
                              ppr_decay=ppr_decay)
 
 
 def run(agent, draws0, chunks, q0=-50.0, max_ep=50, psi0=1.0):
-    st = agent.allocate(q0=q0, psi0=psi0)
+    st = agent.allocate(initial_value=q0, psi0=psi0)
     agent.initial_action(st, draws0)
     steps, rets = np.zeros((agent.batch, max_ep), np.int32), np.zeros((agent.batch, max_ep))
     for draws in chunks:
@@ -63,7 +63,7 @@ def test_ppr_reuses_with_probability_psi(psi0):
     rng = np.random.default_rng(1)
     w = rng.normal(size=(1, 3, SRC_TILES.n_features))
     agent = mc3d_agent(1, w, None, epsilon=1.0, ppr_decay=1.0)
-    st = agent.allocate(q0=-50.0, psi0=psi0)
+    st = agent.allocate(initial_value=-50.0, psi0=psi0)
     agent.initial_action(st, rng.random((1, 6)))
     steps, rets = np.zeros((1, 5), np.int32), np.zeros((1, 5))
     chi_a = np.array([1, 0, 2, 0, 2])

@@ -9,8 +9,8 @@ from numba.core.registry import CPUDispatcher
 from pts_torchrl import _numba_cache
 from pts_torchrl._numba_cache import SOURCES, source_stamp
 
-MODULES = [f"pts_torchrl.kernels.{name}" for name in ("agent", "behaviour", "mario_agent", "mario_game", "physics",
-                                                      "step", "tiles", "traces")] + ["pts_torchrl.envs.mario.physics_numba"]
+KERNELS = ("agent", "behaviour", "mario_agent", "mario_game", "physics", "step", "tiles", "traces")
+MODULES = [f"pts_torchrl.kernels.{name}" for name in KERNELS] + ["pts_torchrl.envs.mario.physics_numba"]
 
 
 def test_every_cached_kernel_is_stamped_with_the_whole_kernel_source():

@@ -11,8 +11,8 @@ from pts_torchrl.kernels import FusedAgent, make_tiles
 def test_mc2d_q_lambda_learns(dtype):
     b, n_ep = 20, 50
     agent = FusedAgent.create("mc2d", make_tiles(14, 10, [-1.2, -0.07], [0.6, 0.07]), batch=b, algorithm="q_lambda",
-                              alpha=0.1 / 14, gamma=1.0, lam=0.95, epsilon=0.1)
-    st = agent.allocate(dtype=dtype, q0=-250.0)
+                              alpha=0.1 / 14, gamma=1.0, lmbda=0.95, epsilon=0.1)
+    st = agent.allocate(dtype=dtype, initial_value=-250.0)
     assert st.theta.dtype == dtype and st.theta[0, 0, 0] == np.asarray(-250.0 / 14, dtype)
     rng = np.random.default_rng(0)
     agent.initial_action(st, rng.random((b, 6)))

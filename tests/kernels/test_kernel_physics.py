@@ -9,8 +9,10 @@ import pytest
 
 import torch
 
-from pts_torchrl.envs import CartPoleEnv, MountainCar3DEnv, MountainCarEnv
+from pts_torchrl.envs import CartPoleEnv, CartPoleParams, MountainCar3DEnv, MountainCarEnv
 from pts_torchrl.kernels.physics import cart_pole_params, cart_pole_step, mc2d_step, mc3d_step
+
+CP, HEAVY = CartPoleParams(pole_mass=0.1), CartPoleParams(pole_mass=1.0)
 
 
 def test_mountain_car_2d_equals_gymnasium():
@@ -35,7 +37,7 @@ def test_mountain_car_2d_equals_gymnasium():
 @pytest.mark.parametrize("masspole", [0.1, 1.0])
 def test_cart_pole_equals_gymnasium(masspole):
     rng = np.random.default_rng(1)
-    p = cart_pole_params(masspole)
+    p = cart_pole_params(CartPoleParams(pole_mass=masspole))
     for episode in range(20):
         env = gym.make("CartPole-v1", sutton_barto_reward=True).unwrapped
         env.masspole = masspole
@@ -62,10 +64,10 @@ def test_cart_pole_equals_gymnasium(masspole):
 
 def test_cart_pole_clips_velocities():
     s = np.array([0.0, 5.999, 0.0, -5.999])
-    cart_pole_step(s, 1, cart_pole_params(0.1))
+    cart_pole_step(s, 1, cart_pole_params(CP))
     assert s[1] == 6.0 and abs(s[3]) <= 6.0
     s = np.array([0.0, 0.0, -0.2, -5.999])
-    cart_pole_step(s, 1, cart_pole_params(1.0))
+    cart_pole_step(s, 1, cart_pole_params(HEAVY))
     assert s[3] == -6.0
 
 
@@ -104,9 +106,9 @@ def test_mountain_car_3d_goal_needs_both_axes():
 @pytest.mark.parametrize("env, step, low, high", [
     (MountainCarEnv(), lambda s, a: mc2d_step(s, a), [-1.2, -0.07], [0.6, 0.07]),
     (MountainCar3DEnv(), lambda s, a: mc3d_step(s, a), [-1.2, -0.07, -1.2, -0.07], [0.6, 0.07, 0.6, 0.07]),
-    (CartPoleEnv(pole_mass=0.1), lambda s, a: cart_pole_step(s, a, cart_pole_params(0.1)), [-2.4, -6, -0.21, -6],
+    (CartPoleEnv(pole_mass=0.1), lambda s, a: cart_pole_step(s, a, cart_pole_params(CP)), [-2.4, -6, -0.21, -6],
      [2.4, 6, 0.21, 6]),
-    (CartPoleEnv(pole_mass=1.0), lambda s, a: cart_pole_step(s, a, cart_pole_params(1.0)), [-2.4, -6, -0.21, -6],
+    (CartPoleEnv(pole_mass=1.0), lambda s, a: cart_pole_step(s, a, cart_pole_params(HEAVY)), [-2.4, -6, -0.21, -6],
      [2.4, 6, 0.21, 6]),
 ])
 def test_the_torch_envs_step_equals_the_kernel_bit_for_bit_in_float64(env, step, low, high):

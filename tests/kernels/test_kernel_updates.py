@@ -21,7 +21,7 @@ EXPLORE = [0.0, 0.0, 0.0, 0.0, 0.5, 0.0]  # u_explore = 0 < epsilon: a' = floor(
 
 def one_step(algorithm, u, cap=5000):
     agent = FusedAgent.create("mc2d", make_tiles(2, 10, [-1.2, -0.07], [0.6, 0.07]), batch=1, algorithm=algorithm,
-                              alpha=0.1, gamma=1.0, lam=0.9, epsilon=0.1, cap=cap)
+                              alpha=0.1, gamma=1.0, lmbda=0.9, epsilon=0.1, cap=cap)
     st = agent.allocate()
     st.theta[0, :, 58] = [1.0, 0.5, -1.0]
     st.theta[0, :, 180] = [2.0, 0.5, 0.0]
