@@ -29,7 +29,11 @@ import time
 import numpy as np
 import torch
 
-from pts_torchrl.kernels import FusedAgent, identity_mapping, make_tiles, mountain_car_3d_from_2d
+from pts_torchrl.kernels import FusedAgent, kernel_mapping, make_tiles
+from pts_torchrl.modules import identity_mapping, mountain_car_3d_to_2d
+
+MC3D_TO_2D = kernel_mapping(mountain_car_3d_to_2d(), 2)
+CP_IDENTITY = kernel_mapping(identity_mapping(2), 4)
 
 CASES = ("mc2d_q_lambda", "mc3d_sarsa_pts_ppr", "heavy_cp_q_lambda_pts")
 MC_LO, MC_HI = [-1.2, -0.07], [0.6, 0.07]
@@ -64,14 +68,14 @@ def build(case: str, batch: int, gen: torch.Generator, dtype):
         tiles = make_tiles(14, 10, [MC_LO[0], MC_LO[1], MC_LO[0], MC_LO[1]], [MC_HI[0], MC_HI[1], MC_HI[0], MC_HI[1]])
         return FusedAgent.create("mc3d", tiles, batch=batch, algorithm="sarsa_lambda", alpha=0.2 / 14, gamma=1.0,
                                  lmbda=0.95, epsilon=0.05, shaping="dynamic", beta=0.5 / 14, source_weights=w,
-                                 source_tiles=src_tiles, mapping=mountain_car_3d_from_2d(), ppr_decay=0.99), -250.0
+                                 source_tiles=src_tiles, mapping=MC3D_TO_2D, ppr_decay=0.99), -250.0
     tiles = make_tiles(32, 10, CP_LO, CP_HI)
     src = FusedAgent.create("cart_pole", tiles, batch=batch, algorithm="q_lambda", alpha=0.05 / 32, gamma=1.0,
                             lmbda=0.95, epsilon=0.05, shaping="state", potential_scale=100.0)
     w = _train(src, 0.0, 25, gen, dtype)
     return FusedAgent.create("cart_pole", tiles, batch=batch, algorithm="q_lambda", alpha=0.05 / 32, gamma=1.0,
                              lmbda=0.95, epsilon=0.05, pole_mass=1.0, shaping="dynamic", beta=0.5 / 32,
-                             source_weights=w, source_tiles=tiles, mapping=identity_mapping(4, 2)), 0.0
+                             source_weights=w, source_tiles=tiles, mapping=CP_IDENTITY), 0.0
 
 
 def run_case(case: str, batch: int, rows: int, chunks: int, dtype) -> dict:

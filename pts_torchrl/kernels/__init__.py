@@ -2,10 +2,10 @@
 from __future__ import annotations
 
 from pts_torchrl.kernels.fused import FusedAgent, FusedState, allocate_traces, start_states
-from pts_torchrl.kernels.mappings import Mapping, identity_mapping, make_mapping, mountain_car_3d_from_2d
+from pts_torchrl.kernels.mappings import Mapping, kernel_mapping
 from pts_torchrl.kernels.tiles import TileParams, make_tiles, tile_offsets
 
 __all__ = [
-    "FusedAgent", "FusedState", "Mapping", "TileParams", "allocate_traces", "identity_mapping", "make_mapping",
-    "make_tiles", "mountain_car_3d_from_2d", "start_states", "tile_offsets",
+    "FusedAgent", "FusedState", "Mapping", "TileParams", "allocate_traces", "kernel_mapping", "make_tiles",
+    "start_states", "tile_offsets",
 ]

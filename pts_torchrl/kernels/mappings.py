@@ -1,14 +1,23 @@
-"""Inter-task mappings for the fused path (Taylor, Stone & Liu 2007; Brys et al. 2015).
+"""Inter-task mappings for the fused path: the arrays of an :class:`~pts_torchrl.modules.InterTaskMapping`.
 
-``chi_S`` is a list of alternatives, each selecting target-state dimensions as the source state;
-``chi_A`` maps every target action to a source action; ``rho_A`` maps every source action to target
-actions. Ambiguous choices carry cumulative probabilities (the first ``i`` with ``u < c_i`` is taken).
+One mapping, two forms: the modules' :class:`~pts_torchrl.modules.InterTaskMapping` (Taylor, Stone &
+Liu 2007; Brys et al. 2015) is the definition, :func:`kernel_mapping` its translation. ``chi_S`` is a
+list of alternatives, each selecting target-state dimensions as the source state; ``chi_A`` maps every
+target action to a source action; ``rho_A`` maps every source action to target actions. Ambiguous
+choices carry cumulative probabilities (the first ``i`` with ``u < c_i`` is taken).
+
+>>> from pts_torchrl.modules import mountain_car_3d_to_2d
+>>> m = kernel_mapping(mountain_car_3d_to_2d(), 2)
+>>> m.chi_dims.tolist(), m.chi_a.tolist(), m.rho_a.tolist()
+([[0, 1], [2, 3]], [1, 0, 2, 0, 2], [[1, 3], [0, 0], [2, 4]])
 """
 from __future__ import annotations
 
 from typing import NamedTuple
 
 import numpy as np
+
+from pts_torchrl.modules.mappings import IdentityState, InterTaskMapping, SelectDims
 
 
 class Mapping(NamedTuple):
@@ -19,34 +28,23 @@ class Mapping(NamedTuple):
     rho_cum: np.ndarray  # [A_src, n_rho] float64
 
 
-def make_mapping(chi_dims, chi_prob, chi_a, rho_a, rho_prob) -> Mapping:
-    """Build a ``Mapping`` from alternatives and their probabilities (rows of ``rho_prob`` sum to 1)."""
-    return Mapping(
-        np.ascontiguousarray(chi_dims, dtype=np.int64),
-        np.cumsum(np.asarray(chi_prob, dtype=np.float64)),
-        np.ascontiguousarray(chi_a, dtype=np.int64),
-        np.ascontiguousarray(rho_a, dtype=np.int64),
-        np.cumsum(np.asarray(rho_prob, dtype=np.float64), axis=1),
-    )
+def kernel_mapping(mapping: InterTaskMapping, n_dims: int) -> Mapping:
+    """The fused path's arrays of ``mapping`` for source states of ``n_dims`` dimensions.
 
-
-def identity_mapping(d: int, n_actions: int) -> Mapping:
-    """Same state, same actions (Cart Pole -> Heavy Cart Pole)."""
-    return make_mapping([list(range(d))], [1.0], list(range(n_actions)), [[a] for a in range(n_actions)],
-                        [[1.0]] * n_actions)
-
-
-def mountain_car_3d_from_2d() -> Mapping:
-    """MC3D -> MC2D: chi_S = (x, v_x) or (y, v_y), 1/2 each; chi_A: Neutral->Neutral, West/South->Left,
-    East/North->Right; rho_A: Left -> West | South, Neutral -> Neutral, Right -> East | North (1/2 each).
-
-    >>> m = mountain_car_3d_from_2d()
-    >>> m.chi_a.tolist(), m.rho_a.tolist()
-    ([1, 0, 2, 0, 2], [[1, 3], [0, 0], [2, 4]])
+    :class:`~pts_torchrl.modules.mappings.SelectDims` gives its ``dims``, an
+    :class:`~pts_torchrl.modules.mappings.IdentityState` all ``n_dims``; any other state map is refused.
     """
-    return make_mapping(
-        [[0, 1], [2, 3]], [0.5, 0.5],
-        [1, 0, 2, 0, 2],
-        [[1, 3], [0, 0], [2, 4]],
-        [[0.5, 0.5], [1.0, 0.0], [0.5, 0.5]],
-    )
+    dims = []
+    for state_map in mapping.state_maps:
+        if isinstance(state_map, SelectDims):
+            dims.append(state_map.dims.tolist())
+        elif isinstance(state_map, IdentityState):
+            dims.append(list(range(n_dims)))
+        else:
+            raise ValueError("the fused path maps states by SelectDims or IdentityState, not "
+                             f"{type(state_map).__name__}; use engine.backend=torch")
+    return Mapping(np.ascontiguousarray(dims, dtype=np.int64),
+                   np.ascontiguousarray(mapping.state_cumulative.cpu().numpy(), dtype=np.float64),
+                   np.ascontiguousarray(mapping.action_map.cpu().numpy(), dtype=np.int64),
+                   np.ascontiguousarray(mapping.reuse_actions.cpu().numpy(), dtype=np.int64),
+                   np.ascontiguousarray(mapping.reuse_cumulative.cpu().numpy(), dtype=np.float64))

@@ -7,9 +7,7 @@ import time
 import numpy as np
 import torch
 
-from pts_torchrl.kernels import FusedAgent, Mapping, make_mapping, make_tiles
-from pts_torchrl.modules import InterTaskMapping
-from pts_torchrl.modules.mappings import IdentityState, SelectDims
+from pts_torchrl.kernels import FusedAgent, kernel_mapping, make_tiles
 from pts_torchrl.trainers.agent_spec import AgentSpec, describe
 from pts_torchrl.trainers.draws import DrawStream
 from pts_torchrl.trainers.factories import make_env, make_mapping as make_torch_mapping
@@ -17,25 +15,6 @@ from pts_torchrl.trainers.runs import RunSetup
 
 FUSED_ENVS = {"mountain_car_2d": "mc2d", "mountain_car_3d": "mc3d", "cart_pole": "cart_pole"}
 NP_DTYPES = {"float32": np.float32, "float64": np.float64}
-
-
-def kernel_mapping(mapping: InterTaskMapping, n_dims: int) -> Mapping:
-    """The fused path's arrays for an :class:`InterTaskMapping` whose state maps select dimensions.
-
-    :class:`~pts_torchrl.modules.mappings.SelectDims` gives its ``dims``, an
-    :class:`~pts_torchrl.modules.mappings.IdentityState` all ``n_dims``; any other state map is refused.
-    """
-    dims = []
-    for state_map in mapping.state_maps:
-        if isinstance(state_map, SelectDims):
-            dims.append(state_map.dims.tolist())
-        elif isinstance(state_map, IdentityState):
-            dims.append(list(range(n_dims)))
-        else:
-            raise ValueError("the fused path maps states by SelectDims or IdentityState, not "
-                             f"{type(state_map).__name__}; use engine.backend=torch")
-    return make_mapping(dims, mapping.state_probabilities.cpu().numpy(), mapping.action_map.cpu().numpy(),
-                        mapping.reuse_actions.cpu().numpy(), mapping.reuse_probabilities.cpu().numpy())
 
 
 def _tiles(features):

@@ -7,7 +7,11 @@ import numpy as np
 import pytest
 from kernel_reference import RefAgent
 
-from pts_torchrl.kernels import FusedAgent, identity_mapping, make_tiles, mountain_car_3d_from_2d
+from pts_torchrl.kernels import FusedAgent, kernel_mapping, make_tiles
+from pts_torchrl.modules import identity_mapping, mountain_car_3d_to_2d
+
+MC3D_TO_2D = kernel_mapping(mountain_car_3d_to_2d(), 2)
+CP_IDENTITY = kernel_mapping(identity_mapping(2), 4)
 
 MC = ([-1.2, -0.07], [0.6, 0.07])
 MC3 = ([-1.2, -0.07, -1.2, -0.07], [0.6, 0.07, 0.6, 0.07])
@@ -35,18 +39,18 @@ def make_case(name, rng):
         return FusedAgent.create("mc3d", make_tiles(3, 4, *MC3), batch=B, algorithm="sarsa_lambda", alpha=0.2 / 3,
                                  gamma=1.0, lmbda=0.95, epsilon=0.05, cap=100, start=_mc3d_start(), shaping="dynamic",
                                  beta=0.5 / 3, source_weights=w, source_tiles=src_mc,
-                                 mapping=mountain_car_3d_from_2d(), ppr_decay=0.9), -10.0, 1.0
+                                 mapping=MC3D_TO_2D, ppr_decay=0.9), -10.0, 1.0
     if name == "mc3d_q_lambda_static_corrected":
         w = rng.integers(-1, 1, size=(B, 3, src_mc.n_features)).astype(np.float64)
         return FusedAgent.create("mc3d", make_tiles(3, 4, *MC3), batch=B, algorithm="q_lambda", alpha=0.2 / 3,
                                  gamma=1.0, lmbda=0.95, epsilon=0.1, cap=100, start=_mc3d_start(), shaping="static",
-                                 source_weights=w, source_tiles=src_mc, mapping=mountain_car_3d_from_2d(),
+                                 source_weights=w, source_tiles=src_mc, mapping=MC3D_TO_2D,
                                  corrected_selection=True), -10.0, 1.0
     cp = make_tiles(3, 4, *CP)
     w = rng.normal(size=(B, 2, cp.n_features))
     return FusedAgent.create("cart_pole", cp, batch=B, algorithm="q_lambda", alpha=0.05 / 3, gamma=1.0, lmbda=0.95,
                              epsilon=0.05, pole_mass=1.0, cap=200, shaping="dynamic", beta=0.5 / 3, source_weights=w,
-                             source_tiles=cp, mapping=identity_mapping(4, 2), ppr_decay=0.95,
+                             source_tiles=cp, mapping=CP_IDENTITY, ppr_decay=0.95,
                              corrected_selection=True), -1.0, 0.8
 
 

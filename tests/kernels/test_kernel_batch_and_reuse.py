@@ -7,8 +7,11 @@ import numpy as np
 import pytest
 from kernel_reference import q_values, ref_features
 
-from pts_torchrl.kernels import FusedAgent, make_tiles, mountain_car_3d_from_2d
+from pts_torchrl.kernels import FusedAgent, kernel_mapping, make_tiles
 from pts_torchrl.kernels.behaviour import SourceParams, r_pi_all
+from pts_torchrl.modules import mountain_car_3d_to_2d
+
+MC3D_TO_2D = kernel_mapping(mountain_car_3d_to_2d(), 2)
 
 MC = ([-1.2, -0.07], [0.6, 0.07])
 MC3 = ([-1.2, -0.07, -1.2, -0.07], [0.6, 0.07, 0.6, 0.07])
@@ -18,7 +21,7 @@ SRC_TILES = make_tiles(4, 10, *MC)
 def mc3d_agent(batch, source_w, start, *, epsilon=0.05, ppr_decay=0.99, cap=4000):
     return FusedAgent.create("mc3d", make_tiles(4, 6, *MC3), batch=batch, algorithm="sarsa_lambda", alpha=0.2 / 4,
                              gamma=1.0, lmbda=0.95, epsilon=epsilon, cap=cap, start=start, shaping="dynamic",
-                             beta=0.5 / 4, source_weights=source_w, source_tiles=SRC_TILES, mapping=mountain_car_3d_from_2d(),
+                             beta=0.5 / 4, source_weights=source_w, source_tiles=SRC_TILES, mapping=MC3D_TO_2D,
                              ppr_decay=ppr_decay)
 
 
@@ -95,7 +98,7 @@ def test_psi_decays_once_per_episode_per_trial():
 
 def test_r_pi_takes_values_0_half_1():
     rng = np.random.default_rng(3)
-    m = mountain_car_3d_from_2d()
+    m = MC3D_TO_2D
     seen = set()
     for trial in range(4):
         w = rng.normal(size=(1, 3, SRC_TILES.n_features)) if trial else np.zeros((1, 3, SRC_TILES.n_features))
