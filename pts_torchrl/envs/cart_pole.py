@@ -19,6 +19,7 @@ from typing import NamedTuple
 import torch
 from torch import Tensor
 
+from pts_torchrl.envs import _libm
 from pts_torchrl.envs._batched_env import BatchedClassicControlEnv, StartMode, check_start
 from pts_torchrl.envs.trial_generators import uniform
 
@@ -40,14 +41,12 @@ class CartPoleParams:
 
 
 class _Constants(NamedTuple):
-    force: Tensor  # [2] -+force, per action
+    force: Tensor  # [2] -F, +F per action
     low: Tensor  # [4] lower state clip (velocities only)
     high: Tensor  # [4] upper state clip
     limit: Tensor  # [4] failure thresholds on |state|
     fail_reward: Tensor  # [] -1
     zero: Tensor  # [] 0
-    total_mass: float  # m_c + m_p
-    polemass_length: float  # m_p l
 
 
 @functools.cache
@@ -61,8 +60,6 @@ def _constants(params: CartPoleParams, dtype: torch.dtype, device: torch.device)
         limit=torch.tensor([params.x_threshold, inf, params.theta_threshold, inf], **kw),
         fail_reward=torch.tensor(-1.0, **kw),
         zero=torch.tensor(0.0, **kw),
-        total_mass=params.cart_mass + params.pole_mass,
-        polemass_length=params.pole_mass * params.half_length,
     )
 
 
@@ -76,9 +73,8 @@ def cart_pole_step(state: Tensor, action: Tensor, params: CartPoleParams) -> tup
         xacc = temp - m_p l thacc cos th / m
         (x, xdot, th, thdot) += tau (xdot, xacc, thdot, thacc), then xdot, thdot clipped to +-6
 
-    Every operation is a separate, rounded float op in gymnasium's order (no folded constants, no
-    fused multiply-add such as ``addcmul``), so the fused engine's scalar step
-    (:func:`pts_torchrl.kernels.physics.cart_pole_step`) computes the same bits.
+    in gymnasium's operation order, with libm's ``cos``/``sin`` (:mod:`pts_torchrl.envs._libm`): in
+    float64 equal bit for bit to the fused kernel's step (``kernels/physics.py``).
 
     Args:
         state: ``[*B, 4]`` states ``(x, xdot, th, thdot)``.
@@ -90,12 +86,15 @@ def cart_pole_step(state: Tensor, action: Tensor, params: CartPoleParams) -> tup
         ``|x'| > 2.4`` or ``|th'| > 12`` degrees, with reward -1 on that step and 0 otherwise.
     """
     k = _constants(params, state.dtype, state.device)
+    total_mass = params.cart_mass + params.pole_mass
+    pml = params.pole_mass * params.half_length
     _, xdot, th, thdot = state.unbind(-1)
-    cos, sin = torch.cos(th), torch.sin(th)
-    temp = (torch.take(k.force, action) + k.polemass_length * thdot.square() * sin) / k.total_mass
-    denominator = params.half_length * (4.0 / 3.0 - params.pole_mass * cos.square() / k.total_mass)
-    thacc = (params.gravity * sin - cos * temp) / denominator
-    xacc = temp - k.polemass_length * thacc * cos / k.total_mass
+    cos, sin = _libm.cos(th), _libm.sin(th)
+    # the kernel's expressions, evaluated in its order in place (each IEEE operation rounds alike)
+    temp = (thdot * thdot).mul_(pml).mul_(sin).add_(torch.take(k.force, action)).div_(total_mass)
+    denominator = (4.0 / 3.0 - (cos * cos).mul_(params.pole_mass).div_(total_mass)).mul_(params.half_length)
+    thacc = (sin * params.gravity).sub_(cos * temp).div_(denominator)
+    xacc = temp - (thacc * pml).mul_(cos).div_(total_mass)
     derivative = torch.stack((xdot, xacc, thdot, thacc), dim=-1)
     next_state = torch.clamp(state + params.tau * derivative, k.low, k.high)
     terminated = (next_state.abs() > k.limit).any(dim=-1)

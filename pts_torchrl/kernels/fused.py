@@ -10,8 +10,8 @@ Example (Mountain Car 2D, Watkins Q(lambda), SPEC section 3):
 >>> from pts_torchrl.kernels import FusedAgent, make_tiles
 >>> tiles = make_tiles(14, 10, [-1.2, -0.07], [0.6, 0.07])
 >>> agent = FusedAgent.create("mc2d", tiles, batch=4, algorithm="q_lambda", alpha=0.1 / 14, gamma=1.0,
-...                           lam=0.95, epsilon=0.1)
->>> st = agent.allocate(q0=-250.0)
+...                           lmbda=0.95, epsilon=0.1)
+>>> st = agent.allocate(initial_value=-250.0)
 >>> rng = np.random.default_rng(0)
 >>> agent.initial_action(st, rng.random((4, 6)))
 >>> steps, returns = np.zeros((4, 3), np.int32), np.zeros((4, 3))
@@ -22,22 +22,26 @@ True
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 
+from pts_torchrl.envs.mountain_car import MountainCarParams
+from pts_torchrl.envs.mountain_car_3d import MountainCar3DParams
 from pts_torchrl.kernels.agent import (
-    SHAPING_DYNAMIC, SHAPING_NONE, SHAPING_STATE, SHAPING_STATIC, EnvParams, LearnerParams, ShapingParams,
-    Traces, initial_action_kernel, run_chunk_kernel,
+    EnvParams, LearnerParams, ShapingParams, Traces, initial_action_kernel, run_chunk_kernel,
 )
-from pts_torchrl.kernels.behaviour import N_DRAWS, SourceParams
-from pts_torchrl.kernels.mappings import Mapping, identity_mapping
+from pts_torchrl.kernels.behaviour import SourceParams
+from pts_torchrl.kernels.buffers import allocate_traces, as_draws, check_outputs, check_traces, expect
+from pts_torchrl.kernels.mappings import Mapping, kernel_mapping
 from pts_torchrl.kernels.physics import CART_POLE, EPISODE_CAP, MC2D, MC3D, N_ACTIONS, STATE_DIM, env_params
+from pts_torchrl.kernels.step import SHAPING_DYNAMIC, SHAPING_NONE, SHAPING_STATE, SHAPING_STATIC
 from pts_torchrl.kernels.tiles import TileParams, make_tiles
 from pts_torchrl.kernels.traces import trace_capacity
 from pts_torchrl.kernels.value_checks import check_state_values
+from pts_torchrl.modules.mappings import identity_mapping
+from pts_torchrl.modules.draw_slots import N_DRAWS
 
 EnvName = Literal["mc2d", "mc3d", "cart_pole"]
 Algorithm = Literal["q_lambda", "sarsa_lambda"]
@@ -57,20 +61,13 @@ def start_states(env: EnvName, batch: int, offsets: np.ndarray | None = None) ->
     eid = ENV_IDS[env]
     s = np.zeros((batch, STATE_DIM[eid]))
     if eid == MC2D:
-        s[:, 0] = -0.5
+        s[:, 0] = MountainCarParams().start_position
     elif eid == MC3D:
         off = np.zeros((batch, 2)) if offsets is None else np.asarray(offsets, dtype=np.float64)
         off = np.broadcast_to(off.reshape(batch, -1), (batch, 2))
-        s[:, 0] = -math.pi / 6 + off[:, 0]
-        s[:, 2] = -math.pi / 6 + off[:, 1]
+        s[:, 0] = MountainCar3DParams().start_position + off[:, 0]
+        s[:, 2] = MountainCar3DParams().start_position + off[:, 1]
     return s
-
-
-def allocate_traces(batch: int, capacity: int, n_features: int) -> Traces:
-    """Empty sparse traces: ``feat``/``act`` ``[B, C]`` int32, ``val`` ``[B, C]`` float64, ``count`` ``[B]``
-    int64, ``pos`` ``[B, F]`` int32 filled with -1."""
-    return Traces(np.zeros((batch, capacity), np.int32), np.zeros((batch, capacity), np.int32),
-                  np.zeros((batch, capacity)), np.zeros(batch, np.int64), np.full((batch, n_features), -1, np.int32))
 
 
 @dataclass
@@ -126,10 +123,10 @@ class FusedAgent:
         algorithm: Algorithm,
         alpha: float,
         gamma: float,
-        lam: float,
+        lmbda: float,
         epsilon: float,
-        threshold: float = 1e-3,
-        masspole: float = 0.1,
+        trace_threshold: float = 1e-3,
+        pole_mass: float = 0.1,
         cap: int | None = None,
         start: np.ndarray | None = None,
         shaping: Shaping = "none",
@@ -140,7 +137,7 @@ class FusedAgent:
         source_tiles: TileParams | None = None,
         mapping: Mapping | None = None,
         ppr_decay: float | None = None,
-        corrected: bool = False,
+        corrected_selection: bool = False,
     ) -> FusedAgent:
         """``shaping``: "dynamic" PTS, "static" PTS (``Phi = R_pi``) or "state" (``scale (pi - |s_dim|)``).
         PTS and PPR need ``source_weights`` ``[B, A_src, F_src]``, ``source_tiles`` and ``mapping``;
@@ -159,14 +156,14 @@ class FusedAgent:
                 raise ValueError(f"source_weights must be [B, A_src, {source_tiles.n_features}]")
             source = SourceParams(source_weights, source_tiles, *mapping)
         else:
-            m = identity_mapping(1, N_ACTIONS[eid])
+            m = kernel_mapping(identity_mapping(N_ACTIONS[eid]), 1)
             source = SourceParams(np.zeros((batch, 1, 1)), make_tiles(1, 1, [0.0], [1.0]), m.chi_dims,
                                   m.chi_cum, np.zeros(N_ACTIONS[eid], np.int64), m.rho_a[:1], m.rho_cum[:1])
-        learner = LearnerParams(algorithm == "sarsa_lambda", float(alpha), float(gamma), float(lam),
-                                float(epsilon), float(threshold), bool(corrected))
-        capacity = trace_capacity(tiles.n_tilings, gamma, lam, threshold, tiles.n_features)
+        learner = LearnerParams(algorithm == "sarsa_lambda", float(alpha), float(gamma), float(lmbda),
+                                float(epsilon), float(trace_threshold), bool(corrected_selection))
+        capacity = trace_capacity(tiles.n_tilings, gamma, lmbda, trace_threshold, tiles.n_features)
         return cls(
-            EnvParams(eid, int(EPISODE_CAP[eid] if cap is None else cap), env_params(eid, masspole), start),
+            EnvParams(eid, int(EPISODE_CAP[eid] if cap is None else cap), env_params(eid, pole_mass), start),
             tiles,
             learner,
             ShapingParams(_SHAPING_IDS[shaping], float(beta), float(potential_scale), int(potential_dim)),
@@ -175,8 +172,9 @@ class FusedAgent:
             capacity,
         )
 
-    def allocate(self, dtype=np.float64, q0: float = 0.0, psi0: float = 1.0) -> FusedState:
-        """Fresh state: copies at their start, weights ``q0 / n_tilings``, Phi 0, empty traces, ``psi = psi0``."""
+    def allocate(self, dtype=np.float64, initial_value: float = 0.0, psi0: float = 1.0) -> FusedState:
+        """Fresh state: copies at their start, weights ``initial_value / n_tilings``, Phi 0, empty traces,
+        ``psi = psi0``."""
         b, a, f = self.batch, self.n_actions, self.tiles.n_features
         dynamic = self.shaping.mode == SHAPING_DYNAMIC
         return FusedState(
@@ -186,7 +184,7 @@ class FusedAgent:
             ret=np.zeros(b),
             episodes=np.zeros(b, np.int64),
             cursor=np.zeros(b, np.int64),
-            theta=np.full((b, a, f), q0 / self.tiles.n_tilings, dtype=dtype),
+            theta=np.full((b, a, f), initial_value / self.tiles.n_tilings, dtype=dtype),
             traces=allocate_traces(b, self.capacity, f),
             phi=np.zeros((b, a, f) if dynamic else (b, 1, 1), dtype=dtype),
             phi_traces=allocate_traces(b, self.capacity, f) if self.own_phi_traces else allocate_traces(b, 1, 1),
@@ -196,7 +194,7 @@ class FusedAgent:
     def initial_action(self, st: FusedState, initial_draws: np.ndarray) -> None:
         """Write ``st.action`` = behaviour at ``st.state`` from ``initial_draws`` ``[B, 6]`` float64."""
         self._check(st)
-        draws = _as_draws(initial_draws, (self.batch, N_DRAWS))
+        draws = as_draws(initial_draws, (self.batch, N_DRAWS))
         initial_action_kernel(self.tiles, self.learner, self.shaping, self.source, self.ppr_decay is not None,
                               st.state, st.action, st.theta, st.phi, st.psi, draws)
 
@@ -207,14 +205,9 @@ class FusedAgent:
         (``[B, max_episodes]`` int32) and ``returns_out[b, i]`` (float64). Mutates ``st`` in place; returns
         whether every trial is finished. Set ``st.cursor[:] = 0`` before passing the next chunk."""
         self._check(st)
-        b = self.batch
-        draws = _as_draws(draws, (draws.shape[0], b, 2, N_DRAWS))
+        draws = as_draws(draws, (draws.shape[0], self.batch, 2, N_DRAWS))
+        check_outputs(steps_out, returns_out, (self.batch, max_episodes))
         check_state_values(st, self.n_actions, draws.shape[0], self.capacity, self.own_phi_traces)
-        shape = (b, max_episodes)
-        if steps_out.shape != shape or steps_out.dtype != np.int32:
-            raise ValueError(f"steps_out must be int32 {shape}")
-        if returns_out.shape != shape or returns_out.dtype != np.float64:
-            raise ValueError(f"returns_out must be float64 {shape}")
         run_chunk_kernel(self.env, self.tiles, self.learner, self.shaping, self.source, self.ppr_decay is not None,
                          0.0 if self.ppr_decay is None else self.ppr_decay, st.state, st.action, st.t, st.ret,
                          st.episodes, st.theta, st.traces, st.phi, st.phi_traces, st.psi, draws, st.cursor,
@@ -223,45 +216,24 @@ class FusedAgent:
 
     def _check(self, st: FusedState) -> None:
         b, a, f = self.batch, self.n_actions, self.tiles.n_features
-        _expect("state", st.state, (b, STATE_DIM[self.env.env]), np.float64)
+        expect("state", st.state, (b, STATE_DIM[self.env.env]), np.float64)
         for name in ("action", "t", "episodes", "cursor"):
-            _expect(name, getattr(st, name), (b,), np.int64)
-        _expect("ret", st.ret, (b,), np.float64)
-        _expect("psi", st.psi, (b,), np.float64)
+            expect(name, getattr(st, name), (b,), np.int64)
+        expect("ret", st.ret, (b,), np.float64)
+        expect("psi", st.psi, (b,), np.float64)
         if st.theta.shape != (b, a, f) or st.theta.dtype not in (np.float32, np.float64) \
                 or not st.theta.flags.c_contiguous:
             raise ValueError(f"theta must be C-contiguous float32/float64 {(b, a, f)}, got {st.theta.dtype} "
                              f"{st.theta.shape}")
         dynamic = self.shaping.mode == SHAPING_DYNAMIC
-        _check_traces("traces", st.traces, b, self.capacity, f)
+        check_traces("traces", st.traces, b, self.capacity, f)
         if dynamic:
             if st.phi.shape != (b, a, f) or st.phi.dtype not in (np.float32, np.float64) \
                     or not st.phi.flags.c_contiguous:
                 raise ValueError(f"phi must be C-contiguous float32/float64 {(b, a, f)}")
         if self.own_phi_traces:
-            _check_traces("phi_traces", st.phi_traces, b, self.capacity, f)
+            check_traces("phi_traces", st.phi_traces, b, self.capacity, f)
         else:
-            _check_traces("phi_traces", st.phi_traces, b, 1, st.phi_traces.pos.shape[1])
+            check_traces("phi_traces", st.phi_traces, b, 1, st.phi_traces.pos.shape[1])
         if not dynamic and (st.phi.ndim != 3 or st.phi.shape[0] != b):
             raise ValueError("phi must be [B, 1, 1] (or larger) without dynamic PTS")
-
-
-def _expect(name: str, arr: np.ndarray, shape: tuple, dtype) -> None:
-    if arr.shape != shape or arr.dtype != dtype or not arr.flags.c_contiguous:
-        raise ValueError(f"{name} must be C-contiguous {np.dtype(dtype)} {shape}, got {arr.dtype} {arr.shape}")
-
-
-def _check_traces(name: str, tr: Traces, b: int, capacity: int, f: int) -> None:
-    if tr.feat.shape[0] != b or tr.feat.shape[1] < capacity:
-        raise ValueError(f"{name} need capacity >= {capacity}, got {tr.feat.shape}")
-    _expect(f"{name}.feat", tr.feat, tr.feat.shape, np.int32)
-    _expect(f"{name}.act", tr.act, tr.feat.shape, np.int32)
-    _expect(f"{name}.val", tr.val, tr.feat.shape, np.float64)
-    _expect(f"{name}.count", tr.count, (b,), np.int64)
-    _expect(f"{name}.pos", tr.pos, (b, f), np.int32)
-
-
-def _as_draws(draws: np.ndarray, shape: tuple) -> np.ndarray:
-    if draws.shape != shape or draws.dtype != np.float64:
-        raise ValueError(f"draws must be float64 {shape}, got {draws.dtype} {draws.shape}")
-    return draws

@@ -8,9 +8,7 @@ from tensordict.utils import NestedKey
 from torchrl.data import Categorical, Composite, OneHot
 from torchrl.envs.utils import ExplorationType, exploration_type
 
-#: Slots of the per-step uniform draws ``[B, N_DRAWS]`` (docs/architecture.md, "random draws").
-U_REUSE, U_CHI, U_RHO, U_EXPLORE, U_ACTION, U_TIE = range(6)
-N_DRAWS = 6
+from pts_torchrl.modules.draw_slots import N_DRAWS, U_ACTION, U_EXPLORE, U_TIE
 
 
 def pick(u: torch.Tensor, n: int) -> torch.Tensor:

@@ -7,24 +7,14 @@ import time
 import numpy as np
 import torch
 
-from pts_torchrl.kernels import FusedAgent, Mapping, make_mapping, make_tiles, start_states
-from pts_torchrl.modules import InterTaskMapping
+from pts_torchrl.kernels import FusedAgent, kernel_mapping, make_tiles
+from pts_torchrl.trainers.agent_spec import AgentSpec, describe
 from pts_torchrl.trainers.draws import DrawStream
 from pts_torchrl.trainers.factories import make_env, make_mapping as make_torch_mapping
 from pts_torchrl.trainers.runs import RunSetup
 
 FUSED_ENVS = {"mountain_car_2d": "mc2d", "mountain_car_3d": "mc3d", "cart_pole": "cart_pole"}
 NP_DTYPES = {"float32": np.float32, "float64": np.float64}
-
-
-def kernel_mapping(mapping: InterTaskMapping, n_dims: int) -> Mapping:
-    """The fused path's arrays for an :class:`InterTaskMapping` whose state maps select dimensions."""
-    dims = [getattr(state_map, "dims", None) for state_map in mapping.state_maps]
-    if any(d is None for d in dims) and len(dims) > 1:
-        raise ValueError("the fused path needs state maps that select observation dimensions (select_dims)")
-    dims = [list(range(n_dims)) if d is None else list(d) for d in dims]
-    return make_mapping(dims, mapping.state_probabilities.numpy(), mapping.action_map.numpy(),
-                        mapping.reuse_actions.numpy(), mapping.reuse_probabilities.numpy())
 
 
 def _tiles(features):
@@ -36,17 +26,17 @@ def _tiles(features):
 class ChunkedFusedRun:
     """What every fused run shares: the draw chunks, the outputs, ``advance``, results and state.
 
-    Subclasses build ``self.agent`` (with ``allocate``, ``initial_action`` and ``run_chunk``) and call
-    :meth:`_start` with its freshly allocated state.
+    Subclasses build ``self.agent`` (with ``allocate``, ``initial_action`` and ``run_chunk``) from the
+    :class:`~pts_torchrl.trainers.agent_spec.AgentSpec` and call :meth:`_start` with it.
     """
 
-    def _start(self, setup: RunSetup, state) -> None:
-        batch = setup.cfg.trials
-        self.state = state
-        self.episodes = setup.spec.episodes
-        self.steps = np.zeros((batch, self.episodes), np.int32)
-        self.returns = np.zeros((batch, self.episodes), np.float64)
-        self.draws = DrawStream(setup.spec.seed, batch, setup.cfg.engine.chunk_steps, first_trial=setup.first_trial)
+    def _start(self, agent: AgentSpec) -> None:
+        self.state = self.agent.allocate(NP_DTYPES[agent.dtype], initial_value=agent.learner.initial_value,
+                                         psi0=1.0 if agent.ppr is None else agent.ppr.psi)
+        self.episodes = agent.episodes
+        self.steps = np.zeros((agent.trials, self.episodes), np.int32)
+        self.returns = np.zeros((agent.trials, self.episodes), np.float64)
+        self.draws = DrawStream(agent.seed, agent.trials, agent.chunk_steps, first_trial=agent.first_trial)
         self.agent.initial_action(self.state, self.draws.initial().numpy())
         self.chunk = self.draws.next_chunk().numpy()
         self.finished = False
@@ -103,39 +93,35 @@ class ChunkedFusedRun:
         self.chunk, self.finished = state["chunk"].numpy().copy(), state["finished"]
 
 
+def kernel_options(agent: AgentSpec) -> dict:
+    """The shaping, PTS and PPR arguments both fused agents' ``create`` take, from the agent description."""
+    return dict(shaping=agent.shaping, beta=agent.beta, corrected_selection=agent.corrected_selection,
+                ppr_decay=None if agent.ppr is None else agent.ppr.decay)
+
+
 class FusedRun(ChunkedFusedRun):
     """The same run as :class:`~pts_torchrl.trainers.runs.TorchRun`, computed by the fused kernels."""
 
     def __init__(self, setup: RunSetup) -> None:
-        cfg, task, learner = setup.cfg, setup.task, setup.learner
-        if task.env.name not in FUSED_ENVS or task.features.kind != "tile_coding":
+        agent = describe(setup)
+        if agent.env.name not in FUSED_ENVS or agent.features.kind != "tile_coding":
             raise ValueError(f"the fused engine runs tile-coded {sorted(FUSED_ENVS)}; use engine.backend=torch "
-                             f"for {task.env.name}")
-        if task.env.start != "fixed":
+                             f"for {agent.env.name}")
+        if agent.env.start != "fixed":
             raise ValueError("the fused engine runs fixed starts only; use engine.backend=torch for start: uniform")
-        batch = cfg.trials
-        env = make_env(task.env, batch, setup.env_seeds, torch.float64)
-        name = FUSED_ENVS[task.env.name]
-        offsets = env.start_offset.numpy() if name == "mc3d" else None
-        kwargs = {}
-        if setup.uses_pts or setup.uses_ppr:
-            source_tiles = _tiles(cfg.source.features)
-            mapping = kernel_mapping(make_torch_mapping(cfg.transfer.mapping, env.n_actions), len(cfg.source.features.ranges))
-            kwargs = dict(source_weights=np.ascontiguousarray(setup.source_weights.numpy()), source_tiles=source_tiles,
-                          mapping=mapping)
-        shaping = "none"
-        if task.shaping.kind == "cart_pole_angle":
-            shaping = "state"
-            kwargs.update(potential_scale=task.shaping.scale, potential_dim=2)
-        if setup.uses_pts:
-            shaping = "static" if cfg.transfer.pts.static else "dynamic"
-            kwargs.update(beta=cfg.transfer.pts.beta, corrected=cfg.transfer.pts.corrected_selection)
-        if setup.uses_ppr:
-            kwargs.update(ppr_decay=cfg.transfer.ppr.decay)
+        env = make_env(agent.env, agent.trials, agent.env_seeds, torch.float64)
+        kwargs = kernel_options(agent)
+        if agent.uses_source:
+            n_dims = len(agent.source_features.ranges)
+            mapping = kernel_mapping(make_torch_mapping(agent.mapping, env.n_actions), n_dims)
+            kwargs.update(source_weights=np.ascontiguousarray(agent.source_weights.numpy()),
+                          source_tiles=_tiles(agent.source_features), mapping=mapping)
+        if agent.shaping == "state":
+            kwargs.update(potential_scale=agent.potential_scale, potential_dim=2)
+        learner = agent.learner
         self.agent = FusedAgent.create(
-            name, _tiles(task.features), batch=batch, algorithm=learner.kind, alpha=learner.alpha, gamma=learner.gamma,
-            lam=learner.lmbda, epsilon=learner.epsilon, threshold=learner.trace_threshold,
-            masspole=task.env.pole_mass or 0.1, cap=task.env.max_episode_steps,
-            start=start_states(name, batch, offsets), shaping=shaping, **kwargs)
-        self._start(setup, self.agent.allocate(NP_DTYPES[cfg.engine.dtype], q0=learner.initial_value,
-                                               psi0=cfg.transfer.ppr.psi if setup.uses_ppr else 1.0))
+            FUSED_ENVS[agent.env.name], _tiles(agent.features), batch=agent.trials, algorithm=learner.kind,
+            alpha=learner.alpha, gamma=learner.gamma, lmbda=learner.lmbda, epsilon=learner.epsilon,
+            trace_threshold=learner.trace_threshold, pole_mass=agent.env.pole_mass or 0.1,
+            cap=agent.env.max_episode_steps, start=env.start_states().numpy(), **kwargs)
+        self._start(agent)

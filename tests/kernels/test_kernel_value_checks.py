@@ -11,7 +11,7 @@ B, T = 3, 8
 
 def _agent_and_state():
     agent = FusedAgent.create("mc2d", make_tiles(4, 10, [-1.2, -0.07], [0.6, 0.07]), batch=B, algorithm="q_lambda",
-                              alpha=0.1 / 4, gamma=1.0, lam=0.9, epsilon=0.1)
+                              alpha=0.1 / 4, gamma=1.0, lmbda=0.9, epsilon=0.1)
     st = agent.allocate()
     agent.initial_action(st, np.random.default_rng(0).random((B, 6)))
     return agent, st
