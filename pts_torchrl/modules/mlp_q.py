@@ -1,4 +1,4 @@
-"""A neural action-value head: one small MLP per trial, evaluated for all trials as batched matmuls."""
+"""A neural action-value head: one small MLP per trial (or one shared), evaluated as batched matmuls."""
 from __future__ import annotations
 
 import math
@@ -21,6 +21,13 @@ class BatchedMLPQ(TensorDictModuleBase):
     per dimension. It has :class:`LinearQ`'s ``values`` / ``value`` interface over observations instead
     of features, so the online loop, PPR and PTS (with its own encoder) serve it unchanged.
 
+    Batches: with ``B > 1`` the observation's leading dimension is the trial, ``[B, *rest, n_inputs]``
+    (the paper path's ``[B, n_inputs]``, a collector batch ``[B, T, n_inputs]`` of B env copies), and
+    trial b's network evaluates row b. With ``B = 1`` the one network is shared over any batch
+    ``[*batch, n_inputs]`` (none, a replay-buffer sample ``[N]``, a collector batch ``[B, T]``). As a
+    TensorDict module it writes ``out_key`` (TorchRL's ``"action_value"``), so it is a value network for
+    ``QValueActor`` and ``DQNLoss(delay_value=True)`` with ``SoftUpdate`` (docs/torchrl_pipeline.md).
+
     Args:
         batch_size: trials B. n_inputs: observation size. n_actions: actions.
         hidden: hidden layer widths. ranges: optional ``(low, high)`` per observation dimension.
@@ -34,6 +41,8 @@ class BatchedMLPQ(TensorDictModuleBase):
         >>> q = BatchedMLPQ(4, n_inputs=2, n_actions=3, hidden=(16,), ranges=[(-1.2, 0.6), (-0.07, 0.07)])
         >>> q.values(torch.zeros(4, 2)).shape, q.value(torch.zeros(4, 2), torch.tensor([0, 1, 2, 0])).shape
         (torch.Size([4, 3]), torch.Size([4]))
+        >>> BatchedMLPQ(1, n_inputs=2, n_actions=3).values(torch.zeros(5, 7, 2)).shape  # one network, any batch
+        torch.Size([5, 7, 3])
     """
 
     def __init__(
@@ -67,21 +76,25 @@ class BatchedMLPQ(TensorDictModuleBase):
         self.register_buffer("high", torch.tensor(high, dtype=dtype, device=device))
 
     def values(self, observation: torch.Tensor) -> torch.Tensor:
-        """All action values ``[B, n_actions]`` of observations ``[B, n_inputs]``."""
-        if observation.shape != (self.batch_size, self.n_inputs):
-            raise ValueError(f"BatchedMLPQ holds {self.batch_size} trials of {self.n_inputs} inputs; observations "
-                             f"must be [{self.batch_size}, {self.n_inputs}], got {list(observation.shape)}")
-        h = (2 * (observation.to(self.low.dtype) - self.low) / (self.high - self.low) - 1)[:, None, :]
+        """All action values ``[*batch, n_actions]`` of observations ``[*batch, n_inputs]`` (trial first if B > 1)."""
+        shape, trials = observation.shape, self.batch_size
+        if shape[-1:] != (self.n_inputs,) or (trials > 1 and shape[:1] != (trials,)):
+            lead = f"{trials}, *rest" if trials > 1 else "*batch"
+            raise ValueError(f"BatchedMLPQ holds {trials} trials of {self.n_inputs} inputs, the trial leading; "
+                             f"observations must be [{lead}, {self.n_inputs}], got {list(shape)} (for one network "
+                             "shared over any batch, such as a replay-buffer sample, build it with batch_size=1)")
+        h = 2 * (observation.to(self.low.dtype) - self.low) / (self.high - self.low) - 1
+        h = h.reshape(trials, math.prod(shape[:-1]) // trials, self.n_inputs)
         last = len(self.weights) - 1
         for layer, (weight, bias) in enumerate(zip(self.weights, self.biases)):
             h = torch.baddbmm(bias[:, None, :], h, weight)
             if layer < last:
                 h = torch.tanh(h)
-        return h[:, 0, :]
+        return h.reshape(*shape[:-1], self.n_actions)
 
     def value(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        """``Q(s, a)`` ``[B]``."""
-        return self.values(observation).gather(1, action[:, None]).squeeze(1)
+        """``Q(s, a)`` ``[*batch]``."""
+        return self.values(observation).gather(-1, action[..., None]).squeeze(-1)
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         tensordict.set(self.out_keys[0], self.values(tensordict.get(self.in_keys[0])))

@@ -52,7 +52,7 @@ def test_each_trial_is_the_plain_mlp_of_its_slice():
     q, obs = mlp_q(5), torch.randn(5, 4, dtype=torch.float64)
     expected = torch.stack([trial_network(q, b)(scaled(obs[b])) for b in range(5)])
     torch.testing.assert_close(q.values(obs), expected)
-    with pytest.raises(ValueError, match=r"observations must be \[5, 4\], got \[5, 3\]"):
+    with pytest.raises(ValueError, match=r"observations must be \[5, \*rest, 4\], got \[5, 3\]"):
         q.values(obs[:, :3])
 
 
