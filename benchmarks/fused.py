@@ -29,8 +29,11 @@ import time
 import numpy as np
 import torch
 
+from pts_torchrl.envs import CartPoleParams
 from pts_torchrl.kernels import FusedAgent, kernel_mapping, make_tiles
 from pts_torchrl.modules import identity_mapping, mountain_car_3d_to_2d
+
+HEAVY_CART_POLE = CartPoleParams(pole_mass=1.0)
 
 MC3D_TO_2D = kernel_mapping(mountain_car_3d_to_2d(), 2)
 CP_IDENTITY = kernel_mapping(identity_mapping(2), 4)
@@ -74,7 +77,7 @@ def build(case: str, batch: int, gen: torch.Generator, dtype):
                             lmbda=0.95, epsilon=0.05, shaping="state", potential_scale=100.0)
     w = _train(src, 0.0, 25, gen, dtype)
     return FusedAgent.create("cart_pole", tiles, batch=batch, algorithm="q_lambda", alpha=0.05 / 32, gamma=1.0,
-                             lmbda=0.95, epsilon=0.05, pole_mass=1.0, shaping="dynamic", beta=0.5 / 32,
+                             lmbda=0.95, epsilon=0.05, params=HEAVY_CART_POLE, shaping="dynamic", beta=0.5 / 32,
                              source_weights=w, source_tiles=tiles, mapping=CP_IDENTITY), 0.0
 
 

@@ -11,9 +11,7 @@ from pts_torchrl.config.loader import (
 )
 from pts_torchrl.config.memory import check_memory, estimate_memory
 from pts_torchrl.config.schema import (
-    MAPPING_ENVS,
     METHODS,
-    OBSERVATION_DIMS,
     EngineConfig,
     EnvConfig,
     ExperimentConfig,
@@ -29,7 +27,7 @@ from pts_torchrl.config.schema import (
 )
 
 __all__ = [
-    "MAPPING_ENVS", "METHODS", "OBSERVATION_DIMS", "ConfigError", "EngineConfig", "EnvConfig",
+    "METHODS", "ConfigError", "EngineConfig", "EnvConfig",
     "ExperimentConfig", "FeaturesConfig", "LearnerConfig", "MarioLevelConfig", "Method", "PPRConfig",
     "PTSConfig", "ShapingConfig", "TaskConfig", "TransferConfig", "available_profiles",
     "check_memory", "config_to_dict", "estimate_memory", "dump_config", "load_config", "parse_float",

@@ -26,7 +26,7 @@ from typing import Any, Literal
 
 import yaml
 
-from pts_torchrl.config.schema import MAPPING_ENVS, OBSERVATION_DIMS, ExperimentConfig, TaskConfig
+from pts_torchrl.config.schema import ExperimentConfig, TaskConfig
 from pts_torchrl.config.yaml_io import ConfigError, check_size, read_yaml, safe_load, short_repr
 
 __all__ = ["ConfigError", "available_profiles", "config_to_dict", "dump_config", "load_config",
@@ -318,7 +318,9 @@ def _validate_task(ctx: _Context, task: TaskConfig, key: str) -> None:
     else:
         if features.n_states is not None:
             raise ctx.error(f"{key}.features.n_states", "is for tabular features only; use null")
-        dims = OBSERVATION_DIMS[env.name]
+        from pts_torchrl.envs.registry import ENVS  # the envs import torch: only when validating
+
+        dims = ENVS[env.name].OBSERVATION_DIMS
         if len(features.ranges) != dims:
             raise ctx.error(f"{key}.features.ranges",
                             f"must hold {dims} [lo, hi] pairs for {env.name}, got {len(features.ranges)}")
@@ -355,6 +357,8 @@ def _validate(ctx: _Context, cfg: ExperimentConfig) -> None:
         if not 1 <= n <= cfg.source.episodes:
             raise ctx.error(f"transfer.source_episodes[{i}]",
                             f"must lie in [1, source.episodes = {cfg.source.episodes}], got {n}")
+    from pts_torchrl.envs.registry import MAPPING_ENVS
+
     envs = MAPPING_ENVS[transfer.mapping]
     pair = (cfg.source.env.name, cfg.target.env.name)
     if (envs is None and pair[0] != pair[1]) or (envs is not None and envs != pair):

@@ -16,7 +16,6 @@ from pts_torchrl.config.schema import ExperimentConfig, FeaturesConfig, LearnerC
 
 __all__ = ["available_memory", "check_memory", "estimate_memory"]
 
-_N_ACTIONS = {"mountain_car_2d": 3, "mountain_car_3d": 5, "cart_pole": 2, "mario": 12}
 _ROW_BYTES = 300
 _TRIAL_BYTES = 4096  # env state, specs, per-trial counters
 
@@ -36,7 +35,9 @@ def _trace_steps(learner: LearnerConfig) -> int:
 
 def _table(task: TaskConfig, batch: int, itemsize: int) -> tuple[int, str]:
     n_features = _features(task.features, len(task.features.ranges) or 1)
-    shape = [batch, _N_ACTIONS[task.env.name], n_features]
+    from pts_torchrl.envs.registry import ENVS  # the envs import torch: only when estimating
+
+    shape = [batch, ENVS[task.env.name].N_ACTIONS, n_features]
     return math.prod(shape) * itemsize, f"{task.env.name} Q table {shape}"
 
 

@@ -22,6 +22,7 @@ from typing import Any, Literal
 
 Engine = Literal["fused", "torch"]
 Dtype = Literal["float32", "float64"]
+# EnvName and MappingName: the names of envs/registry.py's ENVS and MAPPING_ENVS (tests/envs/test_env_registry.py)
 EnvName = Literal["mountain_car_2d", "mountain_car_3d", "cart_pole", "mario"]
 StartKind = Literal["fixed", "uniform"]
 FeatureKind = Literal["tile_coding", "tabular"]
@@ -33,16 +34,6 @@ MappingName = Literal["mountain_car_3d_to_2d", "identity", "mario_drop_enemies"]
 
 METHODS: tuple[Method, ...] = ("base", "ppr", "pts", "pts+ppr")
 """Every transfer method, in the paper's (and the figures') order."""
-
-OBSERVATION_DIMS: dict[str, int] = {"mountain_car_2d": 2, "mountain_car_3d": 4, "cart_pole": 4, "mario": 1}
-"""Length of each environment's observation (Mario: one tabular state index)."""
-
-MAPPING_ENVS: dict[str, tuple[str, str] | None] = {
-    "mountain_car_3d_to_2d": ("mountain_car_2d", "mountain_car_3d"),
-    "mario_drop_enemies": ("mario", "mario"),
-    "identity": None,  # any pair of envs with the same name
-}
-"""(source env, target env) each mapping connects."""
 
 
 def _range(lo: float | None = None, hi: float | None = None, *, lo_open: bool = False,

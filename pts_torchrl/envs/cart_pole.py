@@ -179,6 +179,11 @@ class CartPoleEnv(BatchedClassicControlEnv):
         True
     """
 
+    N_ACTIONS = 2
+    OBSERVATION_DIMS = 4
+    EPISODE_CAP = 1000
+    """Facts read by the config, the memory estimate and the fused engine (``envs/registry.py``)."""
+
     def __init__(
         self,
         *,
@@ -187,14 +192,14 @@ class CartPoleEnv(BatchedClassicControlEnv):
         device: torch.device | str | None = None,
         dtype: torch.dtype = torch.float32,
         start: StartMode = "fixed",
-        max_episode_steps: int | None = 1000,
+        max_episode_steps: int | None = EPISODE_CAP,
         pole_mass: float = 0.1,
     ) -> None:
         params = CartPoleParams(pole_mass=pole_mass)
         x_max, th_max, v = 2 * params.x_threshold, 2 * params.theta_threshold, params.max_speed
         super().__init__(
             params=params,
-            n_actions=2,
+            n_actions=self.N_ACTIONS,
             obs_low=(-x_max, -v, -th_max, -v),
             obs_high=(x_max, v, th_max, v),
             batch_size=batch_size,

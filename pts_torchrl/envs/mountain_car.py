@@ -133,6 +133,11 @@ class MountainCarEnv(BatchedClassicControlEnv):
         torch.Size([4, 10, 2])
     """
 
+    N_ACTIONS = 3
+    OBSERVATION_DIMS = 2
+    EPISODE_CAP = 5000
+    """Facts read by the config, the memory estimate and the fused engine (``envs/registry.py``)."""
+
     def __init__(
         self,
         *,
@@ -141,12 +146,12 @@ class MountainCarEnv(BatchedClassicControlEnv):
         device: torch.device | str | None = None,
         dtype: torch.dtype = torch.float32,
         start: StartMode = "fixed",
-        max_episode_steps: int | None = 5000,
+        max_episode_steps: int | None = EPISODE_CAP,
     ) -> None:
         params = MountainCarParams()
         super().__init__(
             params=params,
-            n_actions=3,
+            n_actions=self.N_ACTIONS,
             obs_low=(params.min_position, -params.max_speed),
             obs_high=(params.max_position, params.max_speed),
             batch_size=batch_size,

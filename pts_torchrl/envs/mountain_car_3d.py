@@ -160,6 +160,11 @@ class MountainCar3DEnv(BatchedClassicControlEnv):
 
     start_offset: Tensor
 
+    N_ACTIONS = 5
+    OBSERVATION_DIMS = 4
+    EPISODE_CAP = 4000
+    """Facts read by the config, the memory estimate and the fused engine (``envs/registry.py``)."""
+
     def __init__(
         self,
         *,
@@ -168,14 +173,14 @@ class MountainCar3DEnv(BatchedClassicControlEnv):
         device: torch.device | str | None = None,
         dtype: torch.dtype = torch.float32,
         start: StartMode = "fixed",
-        max_episode_steps: int | None = 4000,
+        max_episode_steps: int | None = EPISODE_CAP,
     ) -> None:
         params = MountainCar3DParams()
         low = (params.min_position, -params.max_speed) * 2
         high = (params.max_position, params.max_speed) * 2
         super().__init__(
             params=params,
-            n_actions=5,
+            n_actions=self.N_ACTIONS,
             obs_low=low,
             obs_high=high,
             batch_size=batch_size,

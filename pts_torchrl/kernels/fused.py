@@ -126,7 +126,7 @@ class FusedAgent:
         lmbda: float,
         epsilon: float,
         trace_threshold: float = 1e-3,
-        pole_mass: float = 0.1,
+        params=None,
         cap: int | None = None,
         start: np.ndarray | None = None,
         shaping: Shaping = "none",
@@ -141,7 +141,9 @@ class FusedAgent:
     ) -> FusedAgent:
         """``shaping``: "dynamic" PTS, "static" PTS (``Phi = R_pi``) or "state" (``scale (pi - |s_dim|)``).
         PTS and PPR need ``source_weights`` ``[B, A_src, F_src]``, ``source_tiles`` and ``mapping``;
-        ``ppr_decay`` enables PPR. ``start`` defaults to ``start_states(env, batch)``."""
+        ``ppr_decay`` enables PPR. ``params``: the env's ``*Params`` (default: its defaults; Heavy Cart Pole
+        ``CartPoleParams(pole_mass=1.0)``); ``cap`` defaults to the env's ``EPISODE_CAP`` and ``start`` to
+        ``start_states(env, batch)``."""
         eid = ENV_IDS[env]
         if tiles.dim != STATE_DIM[eid]:
             raise ValueError(f"{env} has {STATE_DIM[eid]} state dimensions, the tile coder {tiles.dim}")
@@ -163,7 +165,7 @@ class FusedAgent:
                                 float(epsilon), float(trace_threshold), bool(corrected_selection))
         capacity = trace_capacity(tiles.n_tilings, gamma, lmbda, trace_threshold, tiles.n_features)
         return cls(
-            EnvParams(eid, int(EPISODE_CAP[eid] if cap is None else cap), env_params(eid, pole_mass), start),
+            EnvParams(eid, int(EPISODE_CAP[eid] if cap is None else cap), env_params(eid, params), start),
             tiles,
             learner,
             ShapingParams(_SHAPING_IDS[shaping], float(beta), float(potential_scale), int(potential_dim)),

@@ -19,24 +19,34 @@ import numba as nb
 import numpy as np
 
 from pts_torchrl._numba_cache import CACHE
-from pts_torchrl.envs.cart_pole import CartPoleParams
-from pts_torchrl.envs.mountain_car import MountainCarParams
-from pts_torchrl.envs.mountain_car_3d import MountainCar3DParams
+from pts_torchrl.envs.cart_pole import CartPoleEnv, CartPoleParams
+from pts_torchrl.envs.mountain_car import MountainCarEnv, MountainCarParams
+from pts_torchrl.envs.mountain_car_3d import MountainCar3DEnv, MountainCar3DParams
 from pts_torchrl.kernels._jit import leaf
 
 MC2D = 0
 MC3D = 1
 CART_POLE = 2
 
-STATE_DIM = {MC2D: 2, MC3D: 4, CART_POLE: 4}
-N_ACTIONS = {MC2D: 3, MC3D: 5, CART_POLE: 2}
-EPISODE_CAP = {MC2D: 5000, MC3D: 4000, CART_POLE: 1000}
+_ENVS = {MC2D: MountainCarEnv, MC3D: MountainCar3DEnv, CART_POLE: CartPoleEnv}
+_PARAMS = {MC2D: MountainCarParams, MC3D: MountainCar3DParams, CART_POLE: CartPoleParams}
+STATE_DIM = {env: cls.OBSERVATION_DIMS for env, cls in _ENVS.items()}
+N_ACTIONS = {env: cls.N_ACTIONS for env, cls in _ENVS.items()}
+EPISODE_CAP = {env: cls.EPISODE_CAP for env, cls in _ENVS.items()}
 
 # Mountain Car's constants from the envs' own dataclasses (2D and 3D share them; compile-time constants of
 # the kernels, so their files are part of the numba cache's source stamp, pts_torchrl/_numba_cache.py)
 _MC = MountainCarParams()
-if any(getattr(MountainCar3DParams(), f) != getattr(_MC, f)
-       for f in ("min_position", "max_position", "max_speed", "goal_position", "force", "gravity")):
+_MC_FIELDS = ("min_position", "max_position", "max_speed", "goal_position", "force", "gravity")
+
+
+def _compiled_differently(params) -> list[str]:
+    """The Mountain Car constants of ``params`` that differ from the ones compiled into the kernels."""
+    return [f"{f}={getattr(params, f)!r} (compiled: {getattr(_MC, f)!r})" for f in _MC_FIELDS
+            if getattr(params, f) != getattr(_MC, f)]
+
+
+if _compiled_differently(MountainCar3DParams()):
     raise RuntimeError("kernels/physics.py assumes Mountain Car 2D and 3D share their constants")
 _MC_MIN, _MC_MAX, _MC_VMAX, _MC_GOAL = _MC.min_position, _MC.max_position, _MC.max_speed, _MC.goal_position
 _MC_FORCE, _MC_GRAVITY = _MC.force, _MC.gravity
@@ -67,9 +77,22 @@ def cart_pole_params(params: CartPoleParams = CartPoleParams()) -> np.ndarray:
     return p
 
 
-def env_params(env: int, pole_mass: float = 0.1) -> np.ndarray:
-    """The parameter vector ``env_step`` expects (empty for Mountain Car)."""
-    return cart_pole_params(CartPoleParams(pole_mass=pole_mass)) if env == CART_POLE else np.zeros(0)
+def env_params(env: int, params=None) -> np.ndarray:
+    """The parameter vector ``env_step`` expects from the env's ``*Params`` (its defaults for ``None``).
+
+    Cart Pole's are a vector the kernel reads; Mountain Car's are compiled in (the vector is empty), so
+    params that differ from them are refused rather than silently run with the compiled ones.
+    """
+    params = _PARAMS[env]() if params is None else params
+    if not isinstance(params, _PARAMS[env]):
+        raise TypeError(f"the fused {_ENVS[env].__name__} takes {_PARAMS[env].__name__}, not {type(params).__name__}")
+    if env == CART_POLE:
+        return cart_pole_params(params)
+    differ = _compiled_differently(params)
+    if differ:
+        raise ValueError(f"the fused kernels compiled Mountain Car's constants in at import, and {', '.join(differ)}: "
+                         "restart Python after editing the MountainCarParams defaults, or use engine.backend=torch")
+    return np.zeros(0)
 
 
 @nb.njit(cache=CACHE, inline="always")

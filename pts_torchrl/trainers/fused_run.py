@@ -7,13 +7,13 @@ import time
 import numpy as np
 import torch
 
+from pts_torchrl.envs.registry import FUSED_KERNELS
 from pts_torchrl.kernels import FusedAgent, kernel_mapping, make_tiles
 from pts_torchrl.trainers.agent_spec import AgentSpec, describe
 from pts_torchrl.trainers.draws import DrawStream
 from pts_torchrl.trainers.factories import make_env, make_mapping as make_torch_mapping
 from pts_torchrl.trainers.runs import RunSetup
 
-FUSED_ENVS = {"mountain_car_2d": "mc2d", "mountain_car_3d": "mc3d", "cart_pole": "cart_pole"}
 NP_DTYPES = {"float32": np.float32, "float64": np.float64}
 
 
@@ -104,8 +104,8 @@ class FusedRun(ChunkedFusedRun):
 
     def __init__(self, setup: RunSetup) -> None:
         agent = describe(setup)
-        if agent.env.name not in FUSED_ENVS or agent.features.kind != "tile_coding":
-            raise ValueError(f"the fused engine runs tile-coded {sorted(FUSED_ENVS)}; use engine.backend=torch "
+        if agent.env.name not in FUSED_KERNELS or agent.features.kind != "tile_coding":
+            raise ValueError(f"the fused engine runs tile-coded {sorted(FUSED_KERNELS)}; use engine.backend=torch "
                              f"for {agent.env.name}")
         if agent.env.start != "fixed":
             raise ValueError("the fused engine runs fixed starts only; use engine.backend=torch for start: uniform")
@@ -120,8 +120,8 @@ class FusedRun(ChunkedFusedRun):
             kwargs.update(potential_scale=agent.potential_scale, potential_dim=2)
         learner = agent.learner
         self.agent = FusedAgent.create(
-            FUSED_ENVS[agent.env.name], _tiles(agent.features), batch=agent.trials, algorithm=learner.kind,
+            FUSED_KERNELS[agent.env.name], _tiles(agent.features), batch=agent.trials, algorithm=learner.kind,
             alpha=learner.alpha, gamma=learner.gamma, lmbda=learner.lmbda, epsilon=learner.epsilon,
-            trace_threshold=learner.trace_threshold, pole_mass=agent.env.pole_mass or 0.1,
+            trace_threshold=learner.trace_threshold, params=env.params,
             cap=agent.env.max_episode_steps, start=env.start_states().numpy(), **kwargs)
         self._start(agent)

@@ -7,8 +7,11 @@ import numpy as np
 import pytest
 from kernel_reference import RefAgent
 
+from pts_torchrl.envs import CartPoleParams
 from pts_torchrl.kernels import FusedAgent, kernel_mapping, make_tiles
 from pts_torchrl.modules import identity_mapping, mountain_car_3d_to_2d
+
+HEAVY_CART_POLE = CartPoleParams(pole_mass=1.0)
 
 MC3D_TO_2D = kernel_mapping(mountain_car_3d_to_2d(), 2)
 CP_IDENTITY = kernel_mapping(identity_mapping(2), 4)
@@ -32,7 +35,7 @@ def make_case(name, rng):
     if name == "cart_pole_sarsa_state_potential":
         return FusedAgent.create("cart_pole", make_tiles(4, 4, *CP, offsets="asymmetric"), batch=B,
                                  algorithm="sarsa_lambda", alpha=0.05 / 4, gamma=0.99, lmbda=0.9, epsilon=0.05,
-                                 cap=150, pole_mass=1.0, shaping="state", potential_scale=100.0), 0.0, 1.0
+                                 cap=150, params=HEAVY_CART_POLE, shaping="state", potential_scale=100.0), 0.0, 1.0
     src_mc = make_tiles(3, 4, *MC)
     if name == "mc3d_sarsa_pts_ppr":
         w = rng.integers(-1, 1, size=(B, 3, src_mc.n_features)).astype(np.float64)
@@ -49,8 +52,8 @@ def make_case(name, rng):
     cp = make_tiles(3, 4, *CP)
     w = rng.normal(size=(B, 2, cp.n_features))
     return FusedAgent.create("cart_pole", cp, batch=B, algorithm="q_lambda", alpha=0.05 / 3, gamma=1.0, lmbda=0.95,
-                             epsilon=0.05, pole_mass=1.0, cap=200, shaping="dynamic", beta=0.5 / 3, source_weights=w,
-                             source_tiles=cp, mapping=CP_IDENTITY, ppr_decay=0.95,
+                             epsilon=0.05, params=HEAVY_CART_POLE, cap=200, shaping="dynamic", beta=0.5 / 3,
+                             source_weights=w, source_tiles=cp, mapping=CP_IDENTITY, ppr_decay=0.95,
                              corrected_selection=True), -1.0, 0.8
 
 

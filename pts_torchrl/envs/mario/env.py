@@ -84,6 +84,12 @@ class MarioEnv(EnvBase):
         -1
     """
 
+    N_ACTIONS = N_ACTIONS
+    OBSERVATION_DIMS = 1
+    EPISODE_CAP = MarioParams.time_limit
+    """Facts read by the config, the memory estimate and the fused engine (``envs/registry.py``); the
+    observation the features read is one tabular state index."""
+
     def __init__(
         self,
         *,
@@ -95,7 +101,7 @@ class MarioEnv(EnvBase):
         level_length: int = 256,
         enemies: bool = True,
         gaps: bool = False,
-        time_limit: int = 3000,
+        time_limit: int = EPISODE_CAP,
         params: MarioParams | None = None,
         level: MarioLevel | None = None,
         backend: Literal["auto", "torch", "numba"] = "auto",
