@@ -6,7 +6,7 @@ checkpoint_every_s: 600.0
 engine:
   backend: fused
   chunk_steps: 1024
-  dtype: float64
+  dtype: float32
   device: cpu
 source:
   env:
