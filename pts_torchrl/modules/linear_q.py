@@ -9,6 +9,15 @@ from tensordict.nn import TensorDictModuleBase
 from tensordict.utils import NestedKey
 
 
+def tiling_sum(weights: torch.Tensor) -> torch.Tensor:
+    """``sum_k weights[..., k]`` added left to right, in tiling order, as the fused kernels add.
+
+    ``torch.sum`` reduces in vectorised partial sums, which differ from a sequential sum in the last
+    bit; a cumulative sum is a sequential scan, so float64 values are bit-identical on both engines.
+    """
+    return weights.cumsum(-1)[..., -1]
+
+
 class LinearQ(TensorDictModuleBase):
     """``Q(s, a) = theta_a^T phi(s) = sum_k theta[a, feature_k(s)]``, batched over trials.
 
@@ -100,14 +109,14 @@ class LinearQ(TensorDictModuleBase):
         self._check(features)
         index = features[:, None, :].expand(-1, self.n_actions, -1)
         try:
-            return torch.gather(self.weight, 2, index).sum(-1)
+            return tiling_sum(torch.gather(self.weight, 2, index))
         except RuntimeError:  # gather checks the bounds itself: say which
             self._range_error(features)
             raise
 
     def value(self, features: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """``Q(s, a)`` ``[B]`` of features ``[B, n_active]`` and actions ``[B]``."""
-        return self.weight.view(-1)[self.flat_index(features, action)].sum(-1)
+        return tiling_sum(self.weight.view(-1)[self.flat_index(features, action)])
 
     def flat_index(self, features: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """Positions ``[B, n_active]`` of the weights of ``(s, a)`` in ``weight.view(-1)``.

@@ -75,3 +75,20 @@ def test_from_weight_adopts_the_table_without_copying_it():
     assert torch.equal(q.values(torch.tensor([[1], [3]])), torch.tensor([[1.0, 5, 9], [15, 19, 23]], dtype=torch.float64))
     with pytest.raises(ValueError, match="n_features"):
         LinearQ.from_weight(torch.zeros(2, 3), n_active=1)
+
+
+def test_values_are_summed_left_to_right_in_tiling_order_as_the_kernels_sum():
+    # torch.sum adds in vectorised partial sums, which differ from the kernels' sequential float64 sum in the
+    # last bit; one such bit later flips a tie and parts the two engines (issue 12)
+    generator = torch.Generator().manual_seed(0)
+    q = LinearQ(50, n_actions=2, n_features=200, n_active=32, dtype=torch.float64)
+    q.weight.copy_(torch.rand(q.weight.shape, generator=generator, dtype=torch.float64) - 0.6)
+    features = torch.randint(0, 200, (50, 32), generator=generator)
+    action = torch.randint(0, 2, (50,), generator=generator)
+    gathered = q.weight.gather(2, features[:, None, :].expand(-1, 2, -1))
+    sequential = torch.zeros(50, 2, dtype=torch.float64)
+    for k in range(32):
+        sequential = sequential + gathered[..., k]
+    assert not torch.equal(gathered.sum(-1), sequential)  # the reference is sensitive to the order
+    assert torch.equal(q.values(features), sequential)
+    assert torch.equal(q.value(features, action), sequential.gather(1, action[:, None]).squeeze(1))

@@ -26,9 +26,7 @@ def run_experiment(cfg, out):
 @pytest.mark.parametrize("config, overrides", [
     ("mountain_car.yaml", ["source.episodes=12", "transfer.source_episodes=[4, 12]", "target.episodes=3",
                            "source.env.max_episode_steps=400", "target.env.max_episode_steps=300"]),
-    # seed 1: at seed 0 (per-trial streams) the two paths' weights part during source episode 3 of this
-    # Cart Pole run and trial 1's episode 4 differs; the cause is open (issue 12), trigonometry is libm's on both
-    ("cart_pole.yaml", ["seed=1", "source.episodes=15", "transfer.source_episodes=[15]", "target.episodes=6",
+    ("cart_pole.yaml", ["source.episodes=15", "transfer.source_episodes=[15]", "target.episodes=6",
                         "source.env.max_episode_steps=200", "target.env.max_episode_steps=200"]),
 ])
 def test_fused_and_torch_paths_write_identical_results(tmp_path, config, overrides):
