@@ -8,7 +8,6 @@ from torch import nn
 
 from pts_torchrl.learners.td_errors import q_learning_td_error, sarsa_td_error
 from pts_torchrl.learners.traces import ReplacingTraces
-from pts_torchrl.modules.linear_q import tiling_sum
 
 if TYPE_CHECKING:
     from pts_torchrl.modules.linear_q import LinearQ
@@ -67,7 +66,7 @@ class TDLambda(nn.Module):
             active = torch.ones_like(done)
         index = self.q.flat_index(features, action)  # checked once: no index reaches another trial
         self.traces.visit(features, index, active)
-        q_sa = tiling_sum(self.q.weight.view(-1)[index]).to(torch.float64)
+        q_sa = self.q.value_at(index).to(torch.float64)
         discount = self.gamma * (~terminated).to(torch.float64)
         reward = reward.to(torch.float64)
         next_action_value = next_action_value.to(torch.float64)

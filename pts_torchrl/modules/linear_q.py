@@ -116,7 +116,11 @@ class LinearQ(TensorDictModuleBase):
 
     def value(self, features: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """``Q(s, a)`` ``[B]`` of features ``[B, n_active]`` and actions ``[B]``."""
-        return tiling_sum(self.weight.view(-1)[self.flat_index(features, action)])
+        return self.value_at(self.flat_index(features, action))
+
+    def value_at(self, index: torch.Tensor) -> torch.Tensor:
+        """``Q`` ``[B]`` summed over the weights at positions ``index`` ``[B, n_active]`` (:meth:`flat_index`)."""
+        return tiling_sum(self.weight.view(-1)[index])
 
     def flat_index(self, features: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """Positions ``[B, n_active]`` of the weights of ``(s, a)`` in ``weight.view(-1)``.
