@@ -234,8 +234,9 @@ def _sweep(args, where: _Where) -> None:
 
 
 def _check_executor(args) -> None:
-    if args.trials_per_task is not None and args.trials_per_task < 1:
-        raise UserError(f"--trials-per-task must be a positive number of trials, got {args.trials_per_task}")
+    from pts_torchrl.trainers.blocks import check_trials_per_task
+
+    check_trials_per_task(args.trials_per_task)
     if args.address is not None and args.executor != "ray":
         raise UserError("--address joins a Ray cluster; pass it with --executor ray")
     if args.executor == "ray":

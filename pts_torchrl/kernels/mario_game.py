@@ -162,7 +162,3 @@ def _tick(lv, row, act1, rew1, term1):
             row.alive, row.awake, row.on_ground, row.mode, row.jump_time, row.invulnerable, row.may_jump,
             row.can_shoot, row.tick, row.points, row.cells, rew1, term1)
 
-
-def state_indices_kernel_py(lv: MarioLevelArrays, ms: MarioArrays) -> np.ndarray:
-    """The tabular state of every copy (for tests and inspection)."""
-    return np.array([_index_of(_row(ms, b), lv.ic[3]) for b in range(ms.x.shape[0])], dtype=np.int64)

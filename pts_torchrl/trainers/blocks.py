@@ -54,10 +54,15 @@ class BlockResult:
         return cls(**load_checkpoint(path))
 
 
-def split(spec: RunSpec, trials: int, per_task: int | None) -> list[Block]:
-    """The blocks of ``per_task`` trials (the last one shorter) that make up ``spec``; one block if ``None``."""
+def check_trials_per_task(per_task: int | None) -> None:
+    """Refuse a block size below one trial (``None``: one block per run)."""
     if per_task is not None and per_task < 1:
         raise ValueError(f"--trials-per-task must be a positive number of trials, got {per_task}")
+
+
+def split(spec: RunSpec, trials: int, per_task: int | None) -> list[Block]:
+    """The blocks of ``per_task`` trials (the last one shorter) that make up ``spec``; one block if ``None``."""
+    check_trials_per_task(per_task)
     size = trials if per_task is None else min(per_task, trials)
     return [Block(spec, first, min(size, trials - first)) for first in range(0, trials, size)]
 
