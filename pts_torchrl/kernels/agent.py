@@ -7,14 +7,17 @@ Each trial runs the agent-step contract of docs/architecture.md over its rows of
 3. ``a' = behaviour(q', s', u[0])``; ``greedy = q'[a'] == max q'``.
 4. Shaping ``F`` (Brys et al. 2015): dynamic Phi learned by SARSA(lambda) on ``-R_pi`` with step beta,
    ``delta_phi = -R_pi(s, a) + gamma c Phi(x', a') - Phi(x, a)``, ``F = gamma c Phi_new(x', a') - Phi(x, a)``
-   (with SARSA(lambda) Phi's traces equal Q's at every step, so one list updates both tables in one pass);
+   (with SARSA(lambda) Phi's traces equal Q's at every step, so one trace structure serves both tables);
    static ``F = gamma c R_pi(s', a') - R_pi(s, a)``; state potential ``F = gamma c P(s') - P(s)`` with
    ``P(s) = scale (pi - |s_dim|)``; ``c = 1 - term``.
 5. ``delta = r + F + gamma c target - Q(x, a)`` with ``target = max q'`` (Watkins 1989 Q(lambda)) or
    ``q'[a']`` (SARSA(lambda), Rummery & Niranjan 1994); replacing traces (Singh & Sutton 1996);
    ``theta += alpha delta e``; cut if ``done`` or (Watkins and not greedy), else decay by ``gamma lambda``.
 6. Metrics: steps and environment return per episode.
-7. If done: clear Phi's traces, ``psi *= decay``, reset to the copy's start, ``a' = behaviour(Q(x0, .), s0, u[1])``.
+7. If done: ``psi *= decay``, reset to the copy's start, ``a' = behaviour(Q(x0, .), s0, u[1])``.
+
+The traces are applied lazily (:mod:`pts_torchrl.kernels.traces`): every read of Q or Phi adds the
+pending updates (``values(..., now)``), and ``theta``/``phi`` are exact only after ``materialize``.
 """
 from __future__ import annotations
 
@@ -26,11 +29,11 @@ import numpy as np
 
 from pts_torchrl._numba_cache import CACHE
 from pts_torchrl.kernels._jit import leaf
-from pts_torchrl.kernels.behaviour import SourceParams, behave, linear_values, max_value, r_pi_all
+from pts_torchrl.kernels.behaviour import SourceParams, behave, max_value, r_pi_all
 from pts_torchrl.kernels.physics import env_step
 from pts_torchrl.kernels.step import SHAPING_DYNAMIC, SHAPING_STATE, SHAPING_STATIC, shape_and_update
 from pts_torchrl.kernels.tiles import TileParams, tile_features
-from pts_torchrl.kernels.traces import trace_clear
+from pts_torchrl.kernels.traces import NOW, LazyTraces, trial_traces, values
 from pts_torchrl.modules.draw_slots import NEXT, RESET
 
 class EnvParams(NamedTuple):
@@ -57,16 +60,6 @@ class ShapingParams(NamedTuple):
     dim: int  # state potential dimension (Cart Pole theta: 2)
 
 
-class Traces(NamedTuple):
-    """Sparse traces of B trials (see ``traces``), mutated in place; unused ones may be ``[B, 1]``."""
-
-    feat: np.ndarray  # [B, C] int32
-    act: np.ndarray  # [B, C] int32
-    val: np.ndarray  # [B, C] float64
-    count: np.ndarray  # [B] int64
-    pos: np.ndarray  # [B, F] int32, -1 = none
-
-
 class Scratch(NamedTuple):
     s_src: np.ndarray
     x_src: np.ndarray
@@ -83,14 +76,17 @@ def _scratch(src):
 
 
 @leaf
-def _selection(q, pot, s, x, pw, shaping, corrected_selection, src, w_src, sc, out):
-    """Values the greedy choice uses: ``q``, or ``q + Phi(x, .)`` when corrected (dynamic or static PTS)."""
-    if not corrected_selection or shaping.mode not in (SHAPING_DYNAMIC, SHAPING_STATIC):
+def _selection(q, pot, s, x, pw, tr, ptr, shaping, lp, src, w_src, sc, out):
+    """Values the greedy choice uses: ``q``, or ``q + Phi(x, .)`` when corrected (dynamic or static PTS); a
+    dynamic Phi is read through its traces (``tr``'s table 1 with SARSA(lambda), else ``ptr``)."""
+    if not lp.corrected_selection or shaping.mode not in (SHAPING_DYNAMIC, SHAPING_STATIC):
         for a in range(q.shape[0]):
             out[a] = q[a]
         return
-    if shaping.mode == SHAPING_DYNAMIC:
-        linear_values(pw, x, pot)
+    if shaping.mode == SHAPING_DYNAMIC and lp.sarsa:
+        values(tr, pw, 1, x, tr.clock[NOW], pot)
+    elif shaping.mode == SHAPING_DYNAMIC:
+        values(ptr, pw, 0, x, ptr.clock[NOW], pot)
     else:
         r_pi_all(src, w_src, s, sc.s_src, sc.x_src, sc.q_src, pot)
     for a in range(q.shape[0]):
@@ -113,7 +109,6 @@ def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, acti
     n_actions = theta.shape[1]
     dynamic = shaping.mode == SHAPING_DYNAMIC
     static = shaping.mode == SHAPING_STATIC
-    shared = dynamic and lp.sarsa  # SARSA: e_phi == e at every step, one list serves both
     s = state[b].copy()
     s_next = np.empty_like(s)
     x = np.empty(tiles.n_tilings, np.int64)
@@ -126,12 +121,9 @@ def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, acti
     sc = _scratch(src)
     w_src = src.weights[b]
     w = theta[b]
-    feat, act, val, pos = tr.feat[b], tr.act[b], tr.val[b], tr.pos[b]
-    count = tr.count[b]
     pw = phi[b]
-    tmp = np.empty_like(pw[0, :1])
-    pfeat, pact, pval, ppos = ptr.feat[b], ptr.act[b], ptr.val[b], ptr.pos[b]
-    pcount = ptr.count[b]
+    trb = trial_traces(tr, b)
+    ptrb = trial_traces(ptr, b)
     a = action[b]
     tb = t[b]
     rb = ret[b]
@@ -145,8 +137,8 @@ def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, acti
         done = term or tb >= envp.cap
         cont = 0.0 if term else 1.0
         tile_features(tiles, s_next, x_next)
-        linear_values(w, x_next, q_next)
-        _selection(q_next, pot, s_next, x_next, pw, shaping, lp.corrected_selection, src, w_src, sc, q_sel)
+        values(trb, w, 0, x_next, trb.clock[NOW], q_next)
+        _selection(q_next, pot, s_next, x_next, pw, trb, ptrb, shaping, lp, src, w_src, sc, q_sel)
         a_next = behave(q_sel, s_next, u[NEXT], lp.epsilon, use_ppr, ps, src, w_src, sc.s_src, sc.x_src, sc.q_src)
         greedy = q_next[a_next] == max_value(q_next)
         if dynamic or static:
@@ -156,9 +148,8 @@ def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, acti
         elif shaping.mode == SHAPING_STATE:
             r_s[:] = _state_potential(shaping, s)
             r_n[:] = _state_potential(shaping, s_next)
-        count, pcount = shape_and_update(w, pw, tmp, feat, act, val, pos, count, pfeat, pact, pval, ppos, pcount, x, a,
-                                         x_next, a_next, r, cont, done, greedy, q_next, r_s, r_n, shaping.mode,
-                                         shaping.beta, lp)
+        shape_and_update(w, pw, trb, ptrb, x, a, x_next, a_next, r, cont, done, greedy, q_next, r_s, r_n, shaping.mode,
+                         shaping.beta, lp)
         rb += r
         if done:
             steps_out[b, ep] = tb
@@ -166,14 +157,12 @@ def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, acti
             ep += 1
             tb = 0
             rb = 0.0
-            if dynamic and not shared:
-                pcount = trace_clear(pfeat, ppos, pcount)
             if use_ppr:
                 ps *= ppr_decay
             s_next[:] = envp.start[b]
             tile_features(tiles, s_next, x_next)
-            linear_values(w, x_next, q_next)
-            _selection(q_next, pot, s_next, x_next, pw, shaping, lp.corrected_selection, src, w_src, sc, q_sel)
+            values(trb, w, 0, x_next, trb.clock[NOW], q_next)
+            _selection(q_next, pot, s_next, x_next, pw, trb, ptrb, shaping, lp, src, w_src, sc, q_sel)
             a_next = behave(q_sel, s_next, u[RESET], lp.epsilon, use_ppr, ps, src, w_src, sc.s_src, sc.x_src,
                             sc.q_src)
         s, s_next = s_next, s
@@ -186,8 +175,6 @@ def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, acti
     ret[b] = rb
     episodes[b] = ep
     cursor[b] = c
-    tr.count[b] = count
-    ptr.count[b] = pcount
     psi[b] = ps
 
 
@@ -203,17 +190,17 @@ def run_chunk_kernel(envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, a
     k0, k1, k2, k3, k4, k5 = tiles
     s0, s1, s2, s3, s4, s5, s6 = src
     j0, j1, j2, j3, j4, j5 = s1
-    q0, q1, q2, q3, q4 = tr
-    p0, p1, p2, p3, p4 = ptr
+    q0, q1, q2, q3, q4, q5, q6, q7 = tr
+    p0, p1, p2, p3, p4, p5, p6, p7 = ptr
     for b in nb.prange(state.shape[0]):
         _run_trial(b, EnvParams(e0, e1, e2, e3), TileParams(k0, k1, k2, k3, k4, k5), lp, shaping,
                    SourceParams(s0, TileParams(j0, j1, j2, j3, j4, j5), s2, s3, s4, s5, s6), use_ppr, ppr_decay,
-                   state, action, t, ret, episodes, theta, Traces(q0, q1, q2, q3, q4), phi,
-                   Traces(p0, p1, p2, p3, p4), psi, draws, cursor, max_episodes, steps_out, returns_out)
+                   state, action, t, ret, episodes, theta, LazyTraces(q0, q1, q2, q3, q4, q5, q6, q7),
+                   phi, LazyTraces(p0, p1, p2, p3, p4, p5, p6, p7), psi, draws, cursor, max_episodes, steps_out, returns_out)
 
 
 @nb.njit(cache=CACHE)
-def _initial_action(b, tiles, lp, shaping, src, use_ppr, state, action, theta, phi, psi, draws):
+def _initial_action(b, tiles, lp, shaping, src, use_ppr, state, action, theta, tr, phi, ptr, psi, draws):
     n_actions = theta.shape[1]
     s = state[b].copy()
     x = np.empty(tiles.n_tilings, np.int64)
@@ -222,14 +209,16 @@ def _initial_action(b, tiles, lp, shaping, src, use_ppr, state, action, theta, p
     pot = np.empty(n_actions)
     sc = _scratch(src)
     tile_features(tiles, s, x)
-    linear_values(theta[b], x, q)
-    _selection(q, pot, s, x, phi[b], shaping, lp.corrected_selection, src, src.weights[b], sc, q_sel)
+    trb = trial_traces(tr, b)
+    ptrb = trial_traces(ptr, b)
+    values(trb, theta[b], 0, x, trb.clock[NOW], q)
+    _selection(q, pot, s, x, phi[b], trb, ptrb, shaping, lp, src, src.weights[b], sc, q_sel)
     action[b] = behave(q_sel, s, draws[b], lp.epsilon, use_ppr, psi[b], src, src.weights[b], sc.s_src, sc.x_src,
                        sc.q_src)
 
 
 @nb.njit(cache=CACHE)
-def initial_action_kernel(tiles, lp, shaping, src, use_ppr, state, action, theta, phi, psi, draws):
+def initial_action_kernel(tiles, lp, shaping, src, use_ppr, state, action, theta, tr, phi, ptr, psi, draws):
     """``action[b] = behaviour(Q(x(s_b), .), s_b, draws[b])`` for the current state of every trial."""
     for b in range(state.shape[0]):
-        _initial_action(b, tiles, lp, shaping, src, use_ppr, state, action, theta, phi, psi, draws)
+        _initial_action(b, tiles, lp, shaping, src, use_ppr, state, action, theta, tr, phi, ptr, psi, draws)

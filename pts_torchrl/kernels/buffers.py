@@ -1,4 +1,4 @@
-"""The arrays the fused loops take: sparse-trace allocation and the shape, dtype and layout checks.
+"""The arrays the fused loops take: trace allocation and the shape, dtype and layout checks.
 
 Shared by :mod:`pts_torchrl.kernels.fused` and :mod:`pts_torchrl.kernels.mario_agent`: the kernels
 index without bounds checks, so every array is checked here before a call.
@@ -7,14 +7,29 @@ from __future__ import annotations
 
 import numpy as np
 
-from pts_torchrl.kernels.agent import Traces
+from pts_torchrl.kernels.traces import LazyTraces, powers, ring_length, trace_length
+
+MAX_CLOCK = np.iinfo(np.int32).max
+"""The steps a trial's traces can count (``vis_t`` is int32)."""
 
 
-def allocate_traces(batch: int, capacity: int, n_features: int) -> Traces:
-    """Empty sparse traces: ``feat``/``act`` ``[B, C]`` int32, ``val`` ``[B, C]`` float64, ``count`` ``[B]``
-    int64, ``pos`` ``[B, F]`` int32 filled with -1."""
-    return Traces(np.zeros((batch, capacity), np.int32), np.zeros((batch, capacity), np.int32),
-                  np.zeros((batch, capacity)), np.zeros(batch, np.int64), np.full((batch, n_features), -1, np.int32))
+def _layout(batch: int, n_features: int, n_active: int, length: int, n_tables: int) -> tuple:
+    r = ring_length(length)
+    return (((batch, 2), np.int64), ((batch, n_tables, r), np.float64), ((batch, r), np.int64),
+            ((batch, r), np.int64), ((batch, n_features), np.int32), ((batch, n_features), np.int8),
+            ((batch, r, n_active), np.int32), ((length,), np.float64))
+
+
+def allocate_traces(batch: int, n_features: int, n_active: int, gamma_lambda: float, threshold: float,
+                    n_tables: int = 1) -> LazyTraces:
+    """Empty lazily applied traces of ``batch`` trials over ``n_features`` features, ``n_active`` per step, for
+    ``n_tables`` weight tables: clock 0, no cut, no live visit (``vis_t = -1``), empty ring."""
+    length = trace_length(gamma_lambda, threshold)
+    shapes = _layout(batch, n_features, n_active, length, n_tables)
+    fill = {"vis_t": -1, "ring": -1}
+    arrays = [np.full(shape, fill.get(name, 0), dtype) for name, (shape, dtype) in zip(LazyTraces._fields, shapes)]
+    arrays[-1] = powers(gamma_lambda, length)
+    return LazyTraces(*arrays)
 
 
 def expect(name: str, arr: np.ndarray, shape: tuple, dtype) -> None:
@@ -22,14 +37,17 @@ def expect(name: str, arr: np.ndarray, shape: tuple, dtype) -> None:
         raise ValueError(f"{name} must be C-contiguous {np.dtype(dtype)} {shape}, got {arr.dtype} {arr.shape}")
 
 
-def check_traces(name: str, tr: Traces, b: int, capacity: int, f: int) -> None:
-    if tr.feat.shape[0] != b or tr.feat.shape[1] < capacity:
-        raise ValueError(f"{name} need capacity >= {capacity}, got {tr.feat.shape}")
-    expect(f"{name}.feat", tr.feat, tr.feat.shape, np.int32)
-    expect(f"{name}.act", tr.act, tr.feat.shape, np.int32)
-    expect(f"{name}.val", tr.val, tr.feat.shape, np.float64)
-    expect(f"{name}.count", tr.count, (b,), np.int64)
-    expect(f"{name}.pos", tr.pos, (b, f), np.int32)
+def check_traces(name: str, tr: LazyTraces, batch: int, n_features: int, n_active: int, gamma_lambda: float,
+                 threshold: float, n_tables: int, rows: int) -> None:
+    """``tr`` has :func:`allocate_traces`'s layout for this configuration and clock room for ``rows`` more steps."""
+    length = trace_length(gamma_lambda, threshold)
+    for field, arr, (shape, dtype) in zip(tr._fields, tr, _layout(batch, n_features, n_active, length, n_tables)):
+        expect(f"{name}.{field}", arr, shape, dtype)
+    if not np.array_equal(tr.powers, powers(gamma_lambda, length)):
+        raise ValueError(f"{name}.powers must be gl^j of this learner")
+    now = tr.clock[:, 0]
+    if (now < 0).any() or (now > MAX_CLOCK - rows).any() or (tr.clock[:, 1] < 0).any():
+        raise ValueError(f"{name}.clock must be in [0, {MAX_CLOCK - rows}] for {rows} more steps")
 
 
 def as_draws(draws: np.ndarray, shape: tuple) -> np.ndarray:

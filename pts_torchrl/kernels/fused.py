@@ -29,16 +29,14 @@ import numpy as np
 
 from pts_torchrl.envs.mountain_car import MountainCarParams
 from pts_torchrl.envs.mountain_car_3d import MountainCar3DParams
-from pts_torchrl.kernels.agent import (
-    EnvParams, LearnerParams, ShapingParams, Traces, initial_action_kernel, run_chunk_kernel,
-)
+from pts_torchrl.kernels.agent import EnvParams, LearnerParams, ShapingParams, initial_action_kernel, run_chunk_kernel
 from pts_torchrl.kernels.behaviour import SourceParams
 from pts_torchrl.kernels.buffers import allocate_traces, as_draws, check_outputs, check_traces, expect
 from pts_torchrl.kernels.mappings import Mapping, kernel_mapping
 from pts_torchrl.kernels.physics import CART_POLE, EPISODE_CAP, MC2D, MC3D, N_ACTIONS, STATE_DIM, env_params
 from pts_torchrl.kernels.step import SHAPING_DYNAMIC, SHAPING_NONE, SHAPING_STATE, SHAPING_STATIC
 from pts_torchrl.kernels.tiles import TileParams, make_tiles
-from pts_torchrl.kernels.traces import trace_capacity
+from pts_torchrl.kernels.traces import LazyTraces, materialize_kernel
 from pts_torchrl.kernels.value_checks import check_state_values
 from pts_torchrl.modules.mappings import identity_mapping
 from pts_torchrl.modules.draw_slots import N_DRAWS
@@ -72,7 +70,8 @@ def start_states(env: EnvName, batch: int, offsets: np.ndarray | None = None) ->
 
 @dataclass
 class FusedState:
-    """Every array the loop mutates (B trials, A actions, F features, C trace capacity)."""
+    """Every array the loop mutates (B trials, A actions, F features); ``theta`` and ``phi`` are the raw tables,
+    exact with the traces' pending updates added (:meth:`FusedAgent.exact_weights`)."""
 
     state: np.ndarray  # [B, d] float64
     action: np.ndarray  # [B] int64, the action chosen for ``state``
@@ -81,9 +80,9 @@ class FusedState:
     episodes: np.ndarray  # [B] int64, finished episodes
     cursor: np.ndarray  # [B] int64, next row of the draws chunk
     theta: np.ndarray  # [B, A, F] float32 | float64
-    traces: Traces  # Q traces, capacity C
+    traces: LazyTraces  # Q's (and with SARSA(lambda) + dynamic PTS also Phi's, table 1)
     phi: np.ndarray  # [B, A, F] (dynamic PTS) or [B, 1, 1]
-    phi_traces: Traces  # Phi traces (dynamic PTS with Q(lambda)) or [B, 1]; see ``FusedAgent.own_phi_traces``
+    phi_traces: LazyTraces  # Phi's own (dynamic PTS with Q(lambda)) or a [B, 1]-feature stand-in
     psi: np.ndarray  # [B] float64, PPR reuse probability
 
 
@@ -97,7 +96,6 @@ class FusedAgent:
     shaping: ShapingParams
     source: SourceParams
     ppr_decay: float | None
-    capacity: int
 
     @property
     def batch(self) -> int:
@@ -109,9 +107,22 @@ class FusedAgent:
 
     @property
     def own_phi_traces(self) -> bool:
-        """Whether Phi keeps its own trace list: dynamic PTS with Watkins Q(lambda). With SARSA(lambda), Phi's
-        traces equal Q's at every step (same replacement, decay, drop and clearing), so ``traces`` serves both."""
+        """Whether Phi keeps its own traces: dynamic PTS with Watkins Q(lambda). With SARSA(lambda), Phi's
+        traces equal Q's at every step (same visits, decay and cuts), so ``traces`` serves both (table 1)."""
         return self.shaping.mode == SHAPING_DYNAMIC and not self.learner.sarsa
+
+    @property
+    def shared_traces(self) -> bool:
+        """SARSA(lambda) + dynamic PTS: ``traces`` has two tables, Q's and Phi's."""
+        return self.shaping.mode == SHAPING_DYNAMIC and self.learner.sarsa
+
+    def _traces_layout(self) -> tuple[tuple, tuple]:
+        """:func:`allocate_traces`'s arguments for ``traces`` and ``phi_traces``."""
+        lp, b, f, n = self.learner, self.batch, self.tiles.n_features, self.tiles.n_tilings
+        gl = lp.gamma * lp.lmbda
+        q = (b, f, n, gl, lp.trace_threshold, 2 if self.shared_traces else 1)
+        p = (b, f, n, gl, lp.trace_threshold, 1) if self.own_phi_traces else (b, 1, 1, gl, lp.trace_threshold, 1)
+        return q, p
 
     @classmethod
     def create(
@@ -163,7 +174,6 @@ class FusedAgent:
                                   m.chi_cum, np.zeros(N_ACTIONS[eid], np.int64), m.rho_a[:1], m.rho_cum[:1])
         learner = LearnerParams(algorithm == "sarsa_lambda", float(alpha), float(gamma), float(lmbda),
                                 float(epsilon), float(trace_threshold), bool(corrected_selection))
-        capacity = trace_capacity(tiles.n_tilings, gamma, lmbda, trace_threshold, tiles.n_features)
         return cls(
             EnvParams(eid, int(EPISODE_CAP[eid] if cap is None else cap), env_params(eid, params), start),
             tiles,
@@ -171,7 +181,6 @@ class FusedAgent:
             ShapingParams(_SHAPING_IDS[shaping], float(beta), float(potential_scale), int(potential_dim)),
             source,
             None if ppr_decay is None else float(ppr_decay),
-            capacity,
         )
 
     def allocate(self, dtype=np.float64, initial_value: float = 0.0, psi0: float = 1.0) -> FusedState:
@@ -179,6 +188,7 @@ class FusedAgent:
         ``psi = psi0``."""
         b, a, f = self.batch, self.n_actions, self.tiles.n_features
         dynamic = self.shaping.mode == SHAPING_DYNAMIC
+        q_layout, phi_layout = self._traces_layout()
         return FusedState(
             state=self.env.start.copy(),
             action=np.zeros(b, np.int64),
@@ -187,9 +197,9 @@ class FusedAgent:
             episodes=np.zeros(b, np.int64),
             cursor=np.zeros(b, np.int64),
             theta=np.full((b, a, f), initial_value / self.tiles.n_tilings, dtype=dtype),
-            traces=allocate_traces(b, self.capacity, f),
+            traces=allocate_traces(*q_layout),
             phi=np.zeros((b, a, f) if dynamic else (b, 1, 1), dtype=dtype),
-            phi_traces=allocate_traces(b, self.capacity, f) if self.own_phi_traces else allocate_traces(b, 1, 1),
+            phi_traces=allocate_traces(*phi_layout),
             psi=np.full(b, psi0),
         )
 
@@ -198,7 +208,7 @@ class FusedAgent:
         self._check(st)
         draws = as_draws(initial_draws, (self.batch, N_DRAWS))
         initial_action_kernel(self.tiles, self.learner, self.shaping, self.source, self.ppr_decay is not None,
-                              st.state, st.action, st.theta, st.phi, st.psi, draws)
+                              st.state, st.action, st.theta, st.traces, st.phi, st.phi_traces, st.psi, draws)
 
     def run_chunk(self, st: FusedState, draws: np.ndarray, max_episodes: int, steps_out: np.ndarray,
                   returns_out: np.ndarray) -> bool:
@@ -206,17 +216,25 @@ class FusedAgent:
         finished ``max_episodes`` episodes; writes episode ``i``'s steps and return to ``steps_out[b, i]``
         (``[B, max_episodes]`` int32) and ``returns_out[b, i]`` (float64). Mutates ``st`` in place; returns
         whether every trial is finished. Set ``st.cursor[:] = 0`` before passing the next chunk."""
-        self._check(st)
         draws = as_draws(draws, (draws.shape[0], self.batch, 2, N_DRAWS))
+        self._check(st, draws.shape[0])
         check_outputs(steps_out, returns_out, (self.batch, max_episodes))
-        check_state_values(st, self.n_actions, draws.shape[0], self.capacity, self.own_phi_traces)
+        check_state_values(st, self.n_actions, draws.shape[0])
         run_chunk_kernel(self.env, self.tiles, self.learner, self.shaping, self.source, self.ppr_decay is not None,
                          0.0 if self.ppr_decay is None else self.ppr_decay, st.state, st.action, st.t, st.ret,
                          st.episodes, st.theta, st.traces, st.phi, st.phi_traces, st.psi, draws, st.cursor,
                          int(max_episodes), steps_out, returns_out)
         return bool((st.episodes >= max_episodes).all())
 
-    def _check(self, st: FusedState) -> None:
+    def exact_weights(self, st: FusedState) -> tuple[np.ndarray, np.ndarray]:
+        """Copies of ``theta`` and ``phi`` with every pending trace update applied (the trace state unchanged)."""
+        theta, phi = st.theta.copy(), st.phi.copy()
+        materialize_kernel(st.traces, theta, phi if self.shared_traces else theta)
+        if self.own_phi_traces:
+            materialize_kernel(st.phi_traces, phi, phi)
+        return theta, phi
+
+    def _check(self, st: FusedState, rows: int = 0) -> None:
         b, a, f = self.batch, self.n_actions, self.tiles.n_features
         expect("state", st.state, (b, STATE_DIM[self.env.env]), np.float64)
         for name in ("action", "t", "episodes", "cursor"):
@@ -228,14 +246,12 @@ class FusedAgent:
             raise ValueError(f"theta must be C-contiguous float32/float64 {(b, a, f)}, got {st.theta.dtype} "
                              f"{st.theta.shape}")
         dynamic = self.shaping.mode == SHAPING_DYNAMIC
-        check_traces("traces", st.traces, b, self.capacity, f)
+        q_layout, phi_layout = self._traces_layout()
+        check_traces("traces", st.traces, *q_layout, rows)
+        check_traces("phi_traces", st.phi_traces, *phi_layout, rows)
         if dynamic:
             if st.phi.shape != (b, a, f) or st.phi.dtype not in (np.float32, np.float64) \
                     or not st.phi.flags.c_contiguous:
                 raise ValueError(f"phi must be C-contiguous float32/float64 {(b, a, f)}")
-        if self.own_phi_traces:
-            check_traces("phi_traces", st.phi_traces, b, self.capacity, f)
-        else:
-            check_traces("phi_traces", st.phi_traces, b, 1, st.phi_traces.pos.shape[1])
         if not dynamic and (st.phi.ndim != 3 or st.phi.shape[0] != b):
             raise ValueError("phi must be [B, 1, 1] (or larger) without dynamic PTS")

@@ -5,8 +5,8 @@ The same agent-step contract (docs/architecture.md) as :mod:`pts_torchrl.kernels
 - the game tick is the numba kernel of :mod:`pts_torchrl.envs.mario.physics_numba` (equal to the torch
   step), run on one-row views of the trial's state arrays;
 - the feature is the single tabular index of :func:`~pts_torchrl.envs.mario.abstraction.mario_state_index`
-  (one active feature, so the sparse trace list of :mod:`pts_torchrl.kernels.traces` holds at most
-  ``1 + L`` entries; ``L = 8`` for ``gamma lambda = 0.45``);
+  (one active feature: the lazily applied traces of :mod:`pts_torchrl.kernels.traces` with ``n_active = 1``,
+  ``L = 9`` for ``gamma lambda = 0.45``);
 - the source policy is greedy on the source Q table at ``chi_S(s) = mario_source_state(s)``
   (``s - s % 442 + 441``), ``chi_A`` / ``rho_A`` come from the mapping (identity for Mario);
 - episodes end only by the game (win, death, time-out after ``time_limit`` ticks, counted as a death):
@@ -29,14 +29,13 @@ from pts_torchrl.envs.mario.level import LevelTensors
 from pts_torchrl.envs.mario.params import MarioParams
 from pts_torchrl.envs.mario.physics import N_ACTIONS
 from pts_torchrl.kernels._jit import leaf
-from pts_torchrl.kernels.agent import Traces
-from pts_torchrl.kernels.buffers import allocate_traces, as_draws, check_outputs
+from pts_torchrl.kernels.buffers import allocate_traces, as_draws, check_outputs, check_traces
 from pts_torchrl.kernels.mario_game import (
     MarioArrays, MarioLevelArrays, _index_of, _reset, _row, _tick, level_arrays, mario_arrays, source_state,
 )
-from pts_torchrl.kernels.behaviour import epsilon_greedy, greedy_tie, linear_values, max_value, pick_in_row
+from pts_torchrl.kernels.behaviour import epsilon_greedy, greedy_tie, max_value, pick_in_row
 from pts_torchrl.kernels.step import SHAPING_DYNAMIC, SHAPING_NONE, SHAPING_STATIC, shape_and_update
-from pts_torchrl.kernels.traces import trace_capacity, trace_clear
+from pts_torchrl.kernels.traces import NOW, LazyTraces, materialize_kernel, trial_traces, values
 from pts_torchrl.modules.draw_slots import N_DRAWS, NEXT, RESET, U_ACTION, U_EXPLORE, U_REUSE, U_RHO, U_TIE
 
 _SHAPING_IDS = {"none": SHAPING_NONE, "dynamic": SHAPING_DYNAMIC, "static": SHAPING_STATIC}
@@ -91,14 +90,17 @@ def behave(q_sel, index, u, epsilon, use_ppr, psi, src, w_src, q_src):
 
 
 @leaf
-def _selection(q, pot, x, pw, lp, src, w_src, q_src, out):
-    """Values the greedy choice uses: ``q``, or ``q + Phi(x, .)`` when corrected (dynamic or static PTS)."""
+def _selection(q, pot, x, pw, tr, ptr, lp, src, w_src, q_src, out):
+    """Values the greedy choice uses: ``q``, or ``q + Phi(x, .)`` when corrected (dynamic or static PTS); a
+    dynamic Phi is read through its traces (``tr``'s table 1 with SARSA(lambda), else ``ptr``)."""
     if not lp.corrected_selection or lp.shaping == SHAPING_NONE:
         for a in range(q.shape[0]):
             out[a] = q[a]
         return
-    if lp.shaping == SHAPING_DYNAMIC:
-        linear_values(pw, x, pot)
+    if lp.shaping == SHAPING_DYNAMIC and lp.sarsa:
+        values(tr, pw, 1, x, tr.clock[NOW], pot)
+    elif lp.shaping == SHAPING_DYNAMIC:
+        values(ptr, pw, 0, x, ptr.clock[NOW], pot)
     else:
         r_pi_all(src, w_src, x[0], q_src, pot)
     for a in range(q.shape[0]):
@@ -117,7 +119,6 @@ def _run_trial(b, lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, epis
     max_fb = lv.ic[3]
     dynamic = lp.shaping == SHAPING_DYNAMIC
     static = lp.shaping == SHAPING_STATIC
-    shared = dynamic and lp.sarsa  # SARSA: e_phi == e at every step, one list serves both
     row = _row(ms, b)
     act1 = np.empty(1, np.int64)
     rew1 = np.empty(1, np.float32)
@@ -132,12 +133,9 @@ def _run_trial(b, lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, epis
     w_src = src.weights[b]
     q_src = np.empty(w_src.shape[0])
     w = theta[b]
-    feat, act, val, pos = tr.feat[b], tr.act[b], tr.val[b], tr.pos[b]
-    count = tr.count[b]
     pw = phi[b]
-    tmp = np.empty_like(pw[0, :1])
-    pfeat, pact, pval, ppos = ptr.feat[b], ptr.act[b], ptr.val[b], ptr.pos[b]
-    pcount = ptr.count[b]
+    trb = trial_traces(tr, b)
+    ptrb = trial_traces(ptr, b)
     a = action[b]
     tb = t[b]
     rb = ret[b]
@@ -153,17 +151,16 @@ def _run_trial(b, lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, epis
         done = term or tb >= lp.cap
         cont = 0.0 if term else 1.0
         x_next[0] = _index_of(row, max_fb)
-        linear_values(w, x_next, q_next)
-        _selection(q_next, pot, x_next, pw, lp, src, w_src, q_src, q_sel)
+        values(trb, w, 0, x_next, trb.clock[NOW], q_next)
+        _selection(q_next, pot, x_next, pw, trb, ptrb, lp, src, w_src, q_src, q_sel)
         a_next = behave(q_sel, x_next[0], u[NEXT], lp.epsilon, use_ppr, ps, src, w_src, q_src)
         greedy = q_next[a_next] == max_value(q_next)
         if dynamic or static:
             r_pi_all(src, w_src, x[0], q_src, r_s)
         if static:
             r_pi_all(src, w_src, x_next[0], q_src, r_n)
-        count, pcount = shape_and_update(w, pw, tmp, feat, act, val, pos, count, pfeat, pact, pval, ppos, pcount, x, a,
-                                         x_next, a_next, r, cont, done, greedy, q_next, r_s, r_n, lp.shaping, lp.beta,
-                                         lp)
+        shape_and_update(w, pw, trb, ptrb, x, a, x_next, a_next, r, cont, done, greedy, q_next, r_s, r_n, lp.shaping,
+                         lp.beta, lp)
         rb += r
         if done:
             steps_out[b, ep] = tb
@@ -171,14 +168,12 @@ def _run_trial(b, lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, epis
             ep += 1
             tb = 0
             rb = 0.0
-            if dynamic and not shared:
-                pcount = trace_clear(pfeat, ppos, pcount)
             if use_ppr:
                 ps *= ppr_decay
             _reset(row, ini)
             x_next[0] = _index_of(row, max_fb)
-            linear_values(w, x_next, q_next)
-            _selection(q_next, pot, x_next, pw, lp, src, w_src, q_src, q_sel)
+            values(trb, w, 0, x_next, trb.clock[NOW], q_next)
+            _selection(q_next, pot, x_next, pw, trb, ptrb, lp, src, w_src, q_src, q_sel)
             a_next = behave(q_sel, x_next[0], u[RESET], lp.epsilon, use_ppr, ps, src, w_src, q_src)
         x[0] = x_next[0]
         a = a_next
@@ -188,8 +183,6 @@ def _run_trial(b, lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, epis
     ret[b] = rb
     episodes[b] = ep
     cursor[b] = c
-    tr.count[b] = count
-    ptr.count[b] = pcount
     psi[b] = ps
 
 
@@ -204,19 +197,19 @@ def run_chunk_kernel(lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, e
     m0, m1, m2, m3, m4, m5, m6, m7, m8, m9, m10, m11, m12, m13, m14, m15 = ms
     i0, i1, i2, i3, i4, i5, i6, i7, i8, i9, i10, i11, i12, i13, i14, i15 = ini
     s0, s1, s2, s3 = src
-    q0, q1, q2, q3, q4 = tr
-    p0, p1, p2, p3, p4 = ptr
+    q0, q1, q2, q3, q4, q5, q6, q7 = tr
+    p0, p1, p2, p3, p4, p5, p6, p7 = ptr
     for b in nb.prange(action.shape[0]):
         _run_trial(b, MarioLevelArrays(l0, l1, l2, l3, l4, l5, l6, l7, l8, l9, l10, l11, l12, l13, l14),
                    MarioArrays(m0, m1, m2, m3, m4, m5, m6, m7, m8, m9, m10, m11, m12, m13, m14, m15),
                    MarioArrays(i0, i1, i2, i3, i4, i5, i6, i7, i8, i9, i10, i11, i12, i13, i14, i15),
                    lp, MarioSourceParams(s0, s1, s2, s3), use_ppr, ppr_decay, action, t, ret, episodes, theta,
-                   Traces(q0, q1, q2, q3, q4), phi, Traces(p0, p1, p2, p3, p4), psi, draws, cursor, max_episodes,
+                   LazyTraces(q0, q1, q2, q3, q4, q5, q6, q7), phi, LazyTraces(p0, p1, p2, p3, p4, p5, p6, p7), psi, draws, cursor, max_episodes,
                    steps_out, returns_out)
 
 
 @nb.njit(cache=CACHE)
-def initial_action_kernel(lv, ms, lp, src, use_ppr, action, theta, phi, psi, draws):
+def initial_action_kernel(lv, ms, lp, src, use_ppr, action, theta, tr, phi, ptr, psi, draws):
     """``action[b] = behaviour(Q(x(s_b), .), s_b, draws[b])`` for the current state of every trial."""
     n_actions = theta.shape[1]
     x = np.empty(1, np.int64)
@@ -227,14 +220,17 @@ def initial_action_kernel(lv, ms, lp, src, use_ppr, action, theta, phi, psi, dra
     for b in range(action.shape[0]):
         row = _row(ms, b)
         x[0] = _index_of(row, lv.ic[3])
-        linear_values(theta[b], x, q)
-        _selection(q, pot, x, phi[b], lp, src, src.weights[b], q_src, q_sel)
+        trb = trial_traces(tr, b)
+        ptrb = trial_traces(ptr, b)
+        values(trb, theta[b], 0, x, trb.clock[NOW], q)
+        _selection(q, pot, x, phi[b], trb, ptrb, lp, src, src.weights[b], q_src, q_sel)
         action[b] = behave(q_sel, x[0], draws[b], lp.epsilon, use_ppr, psi[b], src, src.weights[b], q_src)
 
 
 @dataclass
 class MarioFusedState:
-    """Every array the Mario loop mutates (B trials, A = 12 actions, F = 7072 states, C trace capacity)."""
+    """Every array the Mario loop mutates (B trials, A = 12 actions, F = 7072 states); ``theta``/``phi`` raw, exact
+    with the traces' pending updates added (:meth:`MarioFusedAgent.exact_weights`)."""
 
     game: MarioArrays  # the game state of every copy
     action: np.ndarray  # [B] int64, the action chosen for the current state
@@ -243,9 +239,9 @@ class MarioFusedState:
     episodes: np.ndarray  # [B] int64, finished episodes
     cursor: np.ndarray  # [B] int64, next row of the draws chunk
     theta: np.ndarray  # [B, A, F]
-    traces: Traces
+    traces: LazyTraces  # Q's (and Phi's, table 1, with SARSA(lambda) + dynamic PTS)
     phi: np.ndarray  # [B, A, F] (dynamic PTS) or [B, 1, 1]
-    phi_traces: Traces  # own Phi traces (dynamic PTS with Q(lambda)) or [B, 1]
+    phi_traces: LazyTraces  # own Phi traces (dynamic PTS with Q(lambda)) or a [B, 1]-feature stand-in
     psi: np.ndarray  # [B] float64
 
 
@@ -276,7 +272,6 @@ class MarioFusedAgent:
     learner: MarioLearnerParams
     source: MarioSourceParams
     ppr_decay: float | None
-    capacity: int
     batch: int
 
     n_actions = N_ACTIONS
@@ -285,6 +280,18 @@ class MarioFusedAgent:
     @property
     def own_phi_traces(self) -> bool:
         return self.learner.shaping == SHAPING_DYNAMIC and not self.learner.sarsa
+
+    @property
+    def shared_traces(self) -> bool:
+        return self.learner.shaping == SHAPING_DYNAMIC and self.learner.sarsa
+
+    def _traces_layout(self) -> tuple[tuple, tuple]:
+        """:func:`allocate_traces`'s arguments for ``traces`` and ``phi_traces``."""
+        lp, b = self.learner, self.batch
+        gl = lp.gamma * lp.lmbda
+        q = (b, N_STATES, 1, gl, lp.trace_threshold, 2 if self.shared_traces else 1)
+        p = (b, N_STATES, 1, gl, lp.trace_threshold, 1) if self.own_phi_traces else (b, 1, 1, gl, lp.trace_threshold, 1)
+        return q, p
 
     @classmethod
     def create(cls, level: LevelTensors, params: MarioParams, *, batch: int, algorithm: str, alpha: float,
@@ -325,30 +332,30 @@ class MarioFusedAgent:
                                      float(epsilon), float(trace_threshold), bool(corrected_selection),
                                      _SHAPING_IDS[shaping],
                                      float(beta), NO_CAP if cap is None else int(cap))
-        capacity = trace_capacity(1, gamma, lmbda, trace_threshold, N_STATES)
         initial = mario_arrays(mario_initial_state(level, params, 1))
         return cls(level_arrays(level, params), initial, learner, source, None if ppr_decay is None else float(ppr_decay),
-                   capacity, int(batch))
+                   int(batch))
 
     def allocate(self, dtype=np.float64, initial_value: float = 0.0, psi0: float = 1.0) -> MarioFusedState:
         """Fresh state: copies at the level's start, Q = ``initial_value``, Phi 0, empty traces, ``psi = psi0``."""
         b, a, f = self.batch, N_ACTIONS, N_STATES
         dynamic = self.learner.shaping == SHAPING_DYNAMIC
         game = MarioArrays(*(np.ascontiguousarray(np.repeat(v, b, axis=0)) for v in self.initial))
+        q_layout, phi_layout = self._traces_layout()
         return MarioFusedState(
             game=game, action=np.zeros(b, np.int64), t=np.zeros(b, np.int64), ret=np.zeros(b),
             episodes=np.zeros(b, np.int64), cursor=np.zeros(b, np.int64),
             theta=np.full((b, a, f), initial_value, dtype=dtype),
-            traces=allocate_traces(b, self.capacity, f),
+            traces=allocate_traces(*q_layout),
             phi=np.zeros((b, a, f) if dynamic else (b, 1, 1), dtype=dtype),
-            phi_traces=allocate_traces(b, self.capacity, f) if self.own_phi_traces else allocate_traces(b, 1, 1),
+            phi_traces=allocate_traces(*phi_layout),
             psi=np.full(b, float(psi0)))
 
     def initial_action(self, st: MarioFusedState, initial_draws: np.ndarray) -> None:
         """``st.action`` = behaviour at the current states from ``initial_draws`` ``[B, 6]`` float64."""
         draws = as_draws(initial_draws, (self.batch, N_DRAWS))
         initial_action_kernel(self.level, st.game, self.learner, self.source, self.ppr_decay is not None, st.action,
-                              st.theta, st.phi, st.psi, draws)
+                              st.theta, st.traces, st.phi, st.phi_traces, st.psi, draws)
 
     def run_chunk(self, st: MarioFusedState, draws: np.ndarray, max_episodes: int, steps_out: np.ndarray,
                   returns_out: np.ndarray) -> bool:
@@ -361,8 +368,19 @@ class MarioFusedAgent:
         check_outputs(steps_out, returns_out, (b, max_episodes))
         if st.theta.shape != (b, N_ACTIONS, N_STATES) or not st.theta.flags.c_contiguous:
             raise ValueError(f"theta must be C-contiguous {(b, N_ACTIONS, N_STATES)}")
+        q_layout, phi_layout = self._traces_layout()
+        check_traces("traces", st.traces, *q_layout, draws.shape[0])
+        check_traces("phi_traces", st.phi_traces, *phi_layout, draws.shape[0])
         run_chunk_kernel(self.level, st.game, self.initial, self.learner, self.source, self.ppr_decay is not None,
                          0.0 if self.ppr_decay is None else self.ppr_decay, st.action, st.t, st.ret, st.episodes,
                          st.theta, st.traces, st.phi, st.phi_traces, st.psi, draws, st.cursor, int(max_episodes),
                          steps_out, returns_out)
         return bool((st.episodes >= max_episodes).all())
+
+    def exact_weights(self, st: MarioFusedState) -> tuple[np.ndarray, np.ndarray]:
+        """Copies of ``theta`` and ``phi`` with every pending trace update applied (the trace state unchanged)."""
+        theta, phi = st.theta.copy(), st.phi.copy()
+        materialize_kernel(st.traces, theta, phi if self.shared_traces else theta)
+        if self.own_phi_traces:
+            materialize_kernel(st.phi_traces, phi, phi)
+        return theta, phi

@@ -10,9 +10,7 @@ from __future__ import annotations
 
 from pts_torchrl.kernels._jit import leaf
 from pts_torchrl.kernels.behaviour import linear_value, max_value
-from pts_torchrl.kernels.traces import (
-    trace_replace, trace_update_cut, trace_update_cut2, trace_update_decay, trace_update_decay2, value_after_update,
-)
+from pts_torchrl.kernels.traces import NOW, append, begin, end, value, visit
 
 SHAPING_NONE = 0
 SHAPING_DYNAMIC = 1  # PTS with Phi learned on -R_pi
@@ -21,61 +19,57 @@ SHAPING_STATE = 3  # a static state potential (Cart Pole source)
 
 
 @leaf
-def q_update(w, pw, feat, act, val, pos, count, x, a, reward, discount, q_next, a_next, greedy, done, shared,
-             step_phi, gl, lp):
-    """Step 5: the Q(lambda) / SARSA(lambda) update; returns the new trace count.
+def q_update(w, pw, tr, x, a, reward, discount, q_next, a_next, greedy, done, shared, lp):
+    """Step 5: the Q(lambda) / SARSA(lambda) update on the lazily applied traces ``tr``.
 
-    Replace the traces of ``(x, a)`` (unless ``shared``: SARSA + dynamic PTS, whose Phi update already
-    did), ``delta = reward + discount target - Q(x, a)`` with ``target = Q(x', a')`` (SARSA, Rummery &
-    Niranjan 1994) or ``max Q(x', .)`` (Watkins 1989), ``w += alpha delta e`` (and ``pw += step_phi e``
-    when shared), then cut the traces at an episode end or after a non-greedy ``a'`` (Watkins), else
-    decay them by ``gl`` (replacing traces, Singh & Sutton 1996).
+    Replacing traces at ``(x, a)`` (unless ``shared``: SARSA + dynamic PTS, whose Phi step already visited),
+    ``delta = reward + discount target - Q(x, a)`` with ``target = Q(x', a')`` (SARSA, Rummery & Niranjan
+    1994) or ``max Q(x', .)`` (Watkins 1989), ``theta += alpha delta e`` (Phi's coefficient of a shared ``tr``
+    is already appended), then a cut at an episode end or after a non-greedy ``a'`` (Watkins), else the decay by
+    ``gamma lambda`` (replacing traces, Singh & Sutton 1996). ``Q(x, a)`` right after the visit is the stored
+    sum (a visit of step ``now`` has nothing pending), so it is read without the traces.
     """
-    q_sa = linear_value(w, x, a)
     if not shared:
-        count = trace_replace(feat, act, val, pos, count, x, a)
+        begin(tr)
+        visit(tr, w, w, x, a)
+    q_sa = linear_value(w, x, a)
     target = q_next[a_next] if lp.sarsa else max_value(q_next)
-    step = lp.alpha * (reward + discount * target - q_sa)
-    if shared and done:
-        return trace_update_cut2(w, pw, feat, act, val, pos, count, step, step_phi)
-    if shared:
-        return trace_update_decay2(w, pw, feat, act, val, pos, count, step, step_phi, gl, lp.trace_threshold)
-    if done or not (lp.sarsa or greedy):
-        return trace_update_cut(w, feat, act, val, pos, count, step)
-    return trace_update_decay(w, feat, act, val, pos, count, step, gl, lp.trace_threshold)
+    append(tr, 0, lp.alpha * (reward + discount * target - q_sa))
+    end(tr, w, pw, done or not (lp.sarsa or greedy))
 
 
 @leaf
-def shape_and_update(w, pw, tmp, feat, act, val, pos, count, pfeat, pact, pval, ppos, pcount, x, a, x_next, a_next,
-                     r, cont, done, greedy, q_next, pot, pot_next, mode, beta, lp):
-    """Steps 4-5 for one trial: the shaping reward F, Phi's update, then Q's; returns ``(count, pcount)``.
+def shape_and_update(w, pw, tr, ptr, x, a, x_next, a_next, r, cont, done, greedy, q_next, pot, pot_next, mode, beta,
+                     lp):
+    """Steps 4-5 for one trial: the shaping reward F, Phi's update, then Q's (/work/spec/lazy_traces.md).
 
     ``c = cont = 1 - terminated``. Dynamic PTS (Brys et al. 2015; Harutyunyan et al. 2015), ``pot[a] =
     R_pi(s, a)``: ``delta_phi = -R_pi(s, a) + gamma c Phi(x', a') - Phi(x, a)``, ``Phi += beta delta_phi
-    e_phi`` and ``F = gamma c Phi_new(x', a') - Phi(x, a)``; with SARSA(lambda) Phi's traces are Q's
-    (``feat``...; one pass updates both tables), else Phi keeps its own (``pfeat``...). Static PTS or a
-    state potential, ``pot = Phi(s, .)``, ``pot_next = Phi(s', .)``: ``F = gamma c pot_next[a'] - pot[a]``.
-    Then :func:`q_update` on ``r + F``.
+    e_phi`` and ``F = gamma c Phi_new(x', a') - Phi(x, a)`` (read with the step's update pending,
+    ``now + 1``); with SARSA(lambda) Phi's traces are Q's (``tr`` serves both tables, ``k = 1`` Phi), else
+    Phi keeps its own ``ptr`` (cut at the episode end). Static PTS or a state potential, ``pot = Phi(s, .)``,
+    ``pot_next = Phi(s', .)``: ``F = gamma c pot_next[a'] - pot[a]``. Then :func:`q_update` on ``r + F``.
     """
     gamma = lp.gamma
-    gl = gamma * lp.lmbda
     shared = mode == SHAPING_DYNAMIC and lp.sarsa
     f_shape = 0.0
-    step_phi = 0.0
     if shared:
+        begin(tr)
+        visit(tr, w, pw, x, a)
+        now = tr.clock[NOW]
         phi_sa = linear_value(pw, x, a)
-        count = trace_replace(feat, act, val, pos, count, x, a)
-        step_phi = beta * (-pot[a] + gamma * cont * linear_value(pw, x_next, a_next) - phi_sa)
-        phi_next = value_after_update(pw, x_next, a_next, act, val, pos, step_phi, tmp)
-        f_shape = gamma * cont * phi_next - phi_sa
+        step_phi = beta * (-pot[a] + gamma * cont * value(tr, pw, 1, x_next, a_next, now) - phi_sa)
+        append(tr, 1, step_phi)
+        f_shape = gamma * cont * value(tr, pw, 1, x_next, a_next, now + 1) - phi_sa
     elif mode == SHAPING_DYNAMIC:
+        begin(ptr)
+        visit(ptr, pw, pw, x, a)
+        now = ptr.clock[NOW]
         phi_sa = linear_value(pw, x, a)
-        pcount = trace_replace(pfeat, pact, pval, ppos, pcount, x, a)
-        delta_phi = -pot[a] + gamma * cont * linear_value(pw, x_next, a_next) - phi_sa
-        pcount = trace_update_decay(pw, pfeat, pact, pval, ppos, pcount, beta * delta_phi, gl, lp.trace_threshold)
-        f_shape = gamma * cont * linear_value(pw, x_next, a_next) - phi_sa
+        delta_phi = -pot[a] + gamma * cont * value(ptr, pw, 0, x_next, a_next, now) - phi_sa
+        append(ptr, 0, beta * delta_phi)
+        f_shape = gamma * cont * value(ptr, pw, 0, x_next, a_next, now + 1) - phi_sa
+        end(ptr, pw, pw, done)
     elif mode == SHAPING_STATIC or mode == SHAPING_STATE:
         f_shape = gamma * cont * pot_next[a_next] - pot[a]
-    count = q_update(w, pw, feat, act, val, pos, count, x, a, r + f_shape, gamma * cont, q_next, a_next, greedy,
-                     done, shared, step_phi, gl, lp)
-    return count, pcount
+    q_update(w, pw, tr, x, a, r + f_shape, gamma * cont, q_next, a_next, greedy, done, shared, lp)

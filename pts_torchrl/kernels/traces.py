@@ -1,146 +1,232 @@
-"""Sparse replacing eligibility traces for one trial (Singh & Sutton 1996).
+"""Lazily applied replacing eligibility traces for one trial (Singh & Sutton 1996), /work/spec/lazy_traces.md.
 
-The live traces are a list of distinct features ``feat[:count]`` with their action ``act`` and trace
-``val``, plus a position map ``pos[n_features]`` (-1 = no live trace). Because replacing sets the trace
-of ``(f, a)`` to 1 and those of ``(f, b != a)`` to 0, a feature has at most one live action, so one
-entry per feature suffices. Every operation costs O(live entries), never O(n_features):
+With replacing traces a feature ``f`` has at most one live (action, visit time) pair ``(vis_a[f], vis_t[f])``.
+A visit at step ``t_f`` receives, at steps ``u = t_f .. end``, the update ``c(u) gl^(u - t_f)`` (``c = alpha
+delta`` or ``beta delta_phi``, ``gl = gamma lambda``), ``end = min(t_f + L - 1, first cut >= t_f, now - 1)``
+with ``L = trace_length(gl, threshold)``. Instead of touching every live trace per step, each table ``k``
+keeps the block prefix sums ``P_k(t) = sum_{u = block start}^{t} c_k(u) gl^(u - block start)`` over blocks of
+``Lb = ceil(L / 2)`` steps, so a visit's pending update is read in O(1) (:func:`pending`). A visit's update is
+written into ``w`` once: when its feature is visited again (:func:`visit`) or when its window has closed
+(:func:`end`). Reads add the pending update of the live action (:func:`values`, :func:`value`).
 
-- replace at ``(x, a)``: ``e[a, f] = 1``, ``e[b, f] = 0`` for ``b != a``, for each active ``f`` of ``x``;
-- update-and-decay: ``w += step * e``; ``e <- gamma lambda e``; entries below the threshold dropped;
-- update-and-cut: ``w += step * e``; ``e <- 0`` (Watkins 1989 cut, episode end).
+Per-step work: O(active features x actions), independent of ``L`` and the table size. Layout (the float
+operations and their order are the spec's; the storage is this engine's): the step rings have ``R``
+entries, ``R`` the power of two ``>= L + 1`` (``x % R`` is a mask); the visit ring has the same ``R`` slots and
+a slot is cleared when its step's visits expire. One trial's traces are a :class:`LazyTraces` of per-trial
+views (:func:`trial_traces`); ``K = sums.shape[0]`` tables share the visits (SARSA(lambda) + dynamic PTS:
+``k = 0`` Q, ``k = 1`` Phi), so the update functions take two tables ``w, w2`` and touch ``w2`` when ``K = 2``.
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
+import numba as nb
+import numpy as np
+
+from pts_torchrl._numba_cache import CACHE
 from pts_torchrl.kernels._jit import leaf
 
+NOW, N_CUTS = 0, 1  # the two entries of ``clock``
 
-def trace_capacity(n_tilings: int, gamma: float, lmbda: float, trace_threshold: float, n_features: int) -> int:
-    """Most live entries: ``n_tilings`` per step for the steps a trace of 1 survives decay, capped by ``n_features``.
 
-    A trace survives ``L`` decays while ``(gamma lambda)^L >= trace_threshold``; the list holds ``L + 1`` steps.
+class LazyTraces(NamedTuple):
+    """Lazily applied traces of B trials, or one trial's views of them (the trial axis dropped)."""
 
-    >>> trace_capacity(14, 1.0, 0.95, 1e-3, 10**6)
-    1890
+    clock: np.ndarray  # [B, 2] int64: now (the step being taken), n_cuts (cuts recorded)
+    sums: np.ndarray  # [B, K, R] float64: P_k(t) at t % R
+    cuts_before: np.ndarray  # [B, R] int64: cuts recorded before step t, at t % R
+    cut_time: np.ndarray  # [B, R] int64: the step of cut j, at j % R
+    vis_t: np.ndarray  # [B, F] int32: visit time of the feature's live visit, -1 none
+    vis_a: np.ndarray  # [B, F] int8: its action
+    ring: np.ndarray  # [B, R, n_active] int32: the features visited at step t, at t % R; -1 empty
+    powers: np.ndarray  # [L] float64: gl^j by repeated multiplication (shared by the trials)
+
+
+def trace_length(gamma_lambda: float, threshold: float, max_length: int = 10_000) -> int:
+    """``L``: the updates one visit receives, ``1 + max{k : (gamma lambda)^k >= threshold}`` (the dense traces'
+    exact cut-off, ``gl^k`` by repeated multiplication).
+
+    >>> trace_length(0.95, 1e-3), trace_length(0.45, 1e-3), trace_length(0.0, 1e-3)
+    (135, 9, 1)
     """
-    gl = gamma * lmbda
-    if gl <= 0.0:
-        return min(n_tilings, n_features)
-    if gl >= 1.0 or trace_threshold <= 0.0:
-        return n_features
-    value, decays = 1.0, 0
-    while value * gl >= trace_threshold:
-        value *= gl
-        decays += 1
-    return min(n_tilings * (decays + 1), n_features)
+    length, value = 1, gamma_lambda
+    while value >= threshold and length < max_length:
+        length, value = length + 1, value * gamma_lambda
+    if value >= threshold:
+        raise ValueError(f"traces with gamma*lambda={gamma_lambda} stay above threshold={threshold}; "
+                         "raise trace_threshold or lower lambda")
+    return length
+
+
+def powers(gamma_lambda: float, length: int) -> np.ndarray:
+    """``gl^j`` for ``j < L``: ``pow[0] = 1``, ``pow[j] = pow[j - 1] * gl`` (float64)."""
+    out = np.empty(length)
+    value = 1.0
+    for j in range(length):
+        out[j] = value
+        value = value * gamma_lambda
+    return out
+
+
+def ring_length(length: int) -> int:
+    """``R``: the power of two ``>= L + 1``."""
+    r = 1
+    while r < length + 1:
+        r *= 2
+    return r
+
+
+@nb.njit(cache=CACHE)
+def trial_traces(tr, b):
+    """Trial ``b``'s views of the traces of B trials."""
+    return LazyTraces(tr.clock[b], tr.sums[b], tr.cuts_before[b], tr.cut_time[b], tr.vis_t[b], tr.vis_a[b],
+                      tr.ring[b], tr.powers)
 
 
 @leaf
-def trace_replace(feat, act, val, pos, count, x, a):
-    """Set the traces of the active features ``x`` under action ``a`` to 1 (others' to 0); returns the count."""
-    for k in range(x.shape[0]):
-        f = x[k]
-        i = pos[f]
-        if i < 0:
-            i = count
-            count += 1
-            feat[i] = f
-            pos[f] = i
-        act[i] = a
-        val[i] = 1.0
-    return count
+def pending(tr, k, f, now_k):
+    """Table ``k``'s not yet applied update of ``w[vis_a[f], f]`` from the steps ``< now_k`` (the spec's formula).
 
-
-@leaf
-def trace_drop(feat, act, val, pos, count, i):
-    """Drop live entry ``i`` (its trace fell under the threshold); the last entry takes its slot. Returns the count."""
-    pos[feat[i]] = -1
-    count -= 1
-    if i != count:
-        g = feat[count]
-        feat[i] = g
-        act[i] = act[count]
-        val[i] = val[count]
-        pos[g] = i
-    return count
-
-
-@leaf
-def trace_update_decay(w, feat, act, val, pos, count, step, gl, threshold):
-    """``w[act, feat] += step * val``; ``val *= gl``; drop entries under ``threshold``; returns the count.
-
-    Walks the list from the end, so a dropped entry is replaced by one already visited.
+    With ``s = t_f mod Lb``, ``S = t_f - s``, ``base = P(t_f - 1)`` if ``s > 0`` else 0:
+    ``acc = (P(min(end, S + Lb - 1)) - base) / gl^s``, plus ``P(S + 2 Lb - 1) gl^(S + Lb - t_f)`` for a whole
+    middle block and ``P(end) gl^(B - t_f)`` for the last one (``B`` its start).
     """
-    for i in range(count - 1, -1, -1):
-        f = feat[i]
-        v = val[i]
-        w[act[i], f] += step * v
-        v *= gl
-        if v < threshold:
-            count = trace_drop(feat, act, val, pos, count, i)
-        else:
-            val[i] = v
-    return count
+    tf = np.int64(tr.vis_t[f])
+    if tf < 0:
+        return 0.0
+    n = tr.powers.shape[0]
+    mask = tr.cut_time.shape[0] - 1
+    lb = (n + 1) // 2
+    end = min(now_k - 1, tf + n - 1)
+    j = tr.cuts_before[tf & mask]
+    if j < tr.clock[N_CUTS]:
+        end = min(end, tr.cut_time[j & mask])
+    if end < tf:
+        return 0.0
+    s = tf % lb
+    start = tf - s
+    base = tr.sums[k, (tf - 1) & mask] if s > 0 else 0.0
+    acc = (tr.sums[k, min(end, start + lb - 1) & mask] - base) / tr.powers[s]
+    if end >= start + 2 * lb:
+        acc = acc + tr.sums[k, (start + 2 * lb - 1) & mask] * tr.powers[start + lb - tf]
+        acc = acc + tr.sums[k, end & mask] * tr.powers[start + 2 * lb - tf]
+    elif end >= start + lb:
+        acc = acc + tr.sums[k, end & mask] * tr.powers[start + lb - tf]
+    return acc
 
 
 @leaf
-def trace_update_cut(w, feat, act, val, pos, count, step):
-    """``w[act, feat] += step * val`` then clear the live list; returns 0."""
-    for i in range(count):
-        f = feat[i]
-        w[act[i], f] += step * val[i]
-        pos[f] = -1
-    return 0
+def values(tr, w, k, x, now_k, out):
+    """``out[b] = sum_i (w[b, x_i] + pending if b is x_i's live action else w[b, x_i])``, left to right from 0."""
+    for b in range(out.shape[0]):
+        out[b] = 0.0
+    for i in range(x.shape[0]):
+        f = x[i]
+        p = pending(tr, k, f, now_k)
+        live_a = tr.vis_a[f] if tr.vis_t[f] >= 0 else -1
+        for b in range(out.shape[0]):
+            if b == live_a:
+                out[b] += w[b, f] + p
+            else:
+                out[b] += w[b, f]
 
 
 @leaf
-def trace_clear(feat, pos, count):
-    """Clear the live list (``e <- 0``); returns 0."""
-    for i in range(count):
-        pos[feat[i]] = -1
-    return 0
-
-
-@leaf
-def trace_update_decay2(w, w2, feat, act, val, pos, count, step, step2, gl, threshold):
-    """``trace_update_decay`` for two weight tables sharing one trace list (``w2 += step2 * val`` too)."""
-    for i in range(count - 1, -1, -1):
-        f = feat[i]
-        a = act[i]
-        v = val[i]
-        w[a, f] += step * v
-        w2[a, f] += step2 * v
-        v *= gl
-        if v < threshold:
-            count = trace_drop(feat, act, val, pos, count, i)
-        else:
-            val[i] = v
-    return count
-
-
-@leaf
-def trace_update_cut2(w, w2, feat, act, val, pos, count, step, step2):
-    """``trace_update_cut`` for two weight tables sharing one trace list."""
-    for i in range(count):
-        f = feat[i]
-        w[act[i], f] += step * val[i]
-        w2[act[i], f] += step2 * val[i]
-        pos[f] = -1
-    return 0
-
-
-@leaf
-def value_after_update(w, x, a, act, val, pos, step, tmp):
-    """``sum_k w[a, x_k]`` as it will read after ``w += step * e``, bit for bit, without writing ``w``.
-
-    ``tmp`` is a one-element array of ``w``'s dtype, so each term is rounded as the stored weight will be.
-    """
+def value(tr, w, k, x, a, now_k):
+    """``sum_i term(i, a)`` with the terms of :func:`values`."""
     acc = 0.0
-    for k in range(x.shape[0]):
-        f = x[k]
-        i = pos[f]
-        if i >= 0 and act[i] == a:
-            tmp[0] = w[a, f] + step * val[i]
-            acc += tmp[0]
+    for i in range(x.shape[0]):
+        f = x[i]
+        if tr.vis_t[f] >= 0 and tr.vis_a[f] == a:
+            acc += w[a, f] + pending(tr, k, f, now_k)
         else:
             acc += w[a, f]
     return acc
+
+
+@leaf
+def begin(tr):
+    """Start step ``now``: ``cuts_before[now] = n_cuts``."""
+    now = tr.clock[NOW]
+    tr.cuts_before[now & (tr.cut_time.shape[0] - 1)] = tr.clock[N_CUTS]
+
+
+@leaf
+def flush(tr, w, w2, f, now_k):
+    """Apply and retire the live visit of ``f``: ``w[vis_a[f], f] += pending(0)`` (and ``w2 += pending(1)``)."""
+    if tr.vis_t[f] < 0:
+        return
+    a = tr.vis_a[f]
+    w[a, f] = w[a, f] + pending(tr, 0, f, now_k)
+    if tr.sums.shape[0] == 2:
+        w2[a, f] = w2[a, f] + pending(tr, 1, f, now_k)
+    tr.vis_t[f] = -1
+
+
+@leaf
+def visit(tr, w, w2, x, a):
+    """Replacing traces at ``(x, a)`` for step ``now``: per active feature (distinct), flush its old visit,
+    then ``(vis_t, vis_a) = (now, a)`` and record it in the step's ring slot."""
+    now = tr.clock[NOW]
+    slot = now & (tr.cut_time.shape[0] - 1)
+    for i in range(x.shape[0]):
+        f = x[i]
+        flush(tr, w, w2, f, now)
+        tr.vis_t[f] = now
+        tr.vis_a[f] = a
+        tr.ring[slot, i] = f
+
+
+@leaf
+def append(tr, k, c):
+    """Table ``k``'s coefficient of step ``now``: ``P = c`` at a block start, else ``P(now - 1) + c gl^(now % Lb)``."""
+    now = tr.clock[NOW]
+    mask = tr.cut_time.shape[0] - 1
+    s = now % ((tr.powers.shape[0] + 1) // 2)
+    if s == 0:
+        tr.sums[k, now & mask] = c
+    else:
+        tr.sums[k, now & mask] = tr.sums[k, (now - 1) & mask] + c * tr.powers[s]
+
+
+@leaf
+def end(tr, w, w2, cut):
+    """End step ``now``: record a cut (Watkins 1989, episode end); flush the visits of step ``now - L + 1``
+    (their last update, ``now_k = now + 1``) and clear their ring slot; ``now += 1``."""
+    now = tr.clock[NOW]
+    mask = tr.cut_time.shape[0] - 1
+    if cut:
+        tr.cut_time[tr.clock[N_CUTS] & mask] = now
+        tr.clock[N_CUTS] += 1
+    e = now - tr.powers.shape[0] + 1
+    if e >= 0:
+        slot = e & mask
+        for i in range(tr.ring.shape[1]):
+            f = tr.ring[slot, i]
+            if f >= 0 and tr.vis_t[f] == e:
+                flush(tr, w, w2, f, now + 1)
+            tr.ring[slot, i] = -1
+    tr.clock[NOW] = now + 1
+
+
+@leaf
+def materialize(tr, w, w2):
+    """Add every live visit's pending update to ``w`` (and ``w2``) without changing the trace state: the exact
+    weights, written into copies (or the raw tables once nothing more runs)."""
+    now = tr.clock[NOW]
+    mask = tr.cut_time.shape[0] - 1
+    for t in range(max(0, now - tr.powers.shape[0] + 1), now):
+        for i in range(tr.ring.shape[1]):
+            f = tr.ring[t & mask, i]
+            if f >= 0 and tr.vis_t[f] == t:
+                a = tr.vis_a[f]
+                w[a, f] = w[a, f] + pending(tr, 0, f, now)
+                if tr.sums.shape[0] == 2:
+                    w2[a, f] = w2[a, f] + pending(tr, 1, f, now)
+
+
+@nb.njit(cache=CACHE)
+def materialize_kernel(tr, w, w2):
+    """:func:`materialize` for every trial ``b`` into ``w[b]`` (and ``w2[b]`` when ``K = 2``)."""
+    for b in range(w.shape[0]):
+        materialize(trial_traces(tr, b), w[b], w2[b])

@@ -2,8 +2,8 @@
 
 The shapes and dtypes are :meth:`FusedAgent._check`'s; here the contents that would make the
 compiled loop read or write outside an array: a NaN or infinite state (its tile index would be
-``INT64_MIN``), an action outside ``[0, A)``, a draw cursor outside ``[0, T]``, negative counters,
-a trace count beyond the capacity. O(B) work per chunk; the ``[T, B, 2, 6]`` draws come from
+``INT64_MIN``), an action outside ``[0, A)``, a draw cursor outside ``[0, T]``, negative counters
+(the traces' clocks: :func:`~pts_torchrl.kernels.buffers.check_traces`). O(B) work per chunk; the ``[T, B, 2, 6]`` draws come from
 :class:`~pts_torchrl.trainers.DrawStream` and the weights are only read as values.
 """
 from __future__ import annotations
@@ -16,13 +16,10 @@ def _refuse(name: str, bad: np.ndarray, allowed: str) -> None:
         raise ValueError(f"fused state: {name} must be {allowed}; trials {np.flatnonzero(bad)[:8].tolist()} are not")
 
 
-def check_state_values(st, n_actions: int, rows: int, capacity: int, own_phi_traces: bool) -> None:
+def check_state_values(st, n_actions: int, rows: int) -> None:
     """Raise ``ValueError`` naming the field and the trials whose values the kernel cannot index with."""
     _refuse("state", ~np.isfinite(st.state).all(axis=1), "finite")
     _refuse("action", (st.action < 0) | (st.action >= n_actions), f"in [0, {n_actions})")
     _refuse("cursor", (st.cursor < 0) | (st.cursor > rows), f"in [0, {rows}] (the chunk's rows)")
     _refuse("t", st.t < 0, ">= 0")
     _refuse("episodes", st.episodes < 0, ">= 0")
-    for name, traces, size in (("traces", st.traces, capacity), ("phi_traces", st.phi_traces, capacity)):
-        if name == "traces" or own_phi_traces:
-            _refuse(f"{name}.count", (traces.count < 0) | (traces.count > size), f"in [0, {size}]")

@@ -64,8 +64,10 @@ class ChunkedFusedRun:
         return self._agent_steps() - before
 
     def results(self) -> tuple[np.ndarray, np.ndarray, torch.Tensor]:
-        """Steps ``[B, E]``, returns ``[B, E]`` and the final Q weights ``[B, A, F]``."""
-        return self.steps.astype(np.int64), self.returns.copy(), torch.from_numpy(self.state.theta.copy())
+        """Steps ``[B, E]``, returns ``[B, E]`` and the final Q weights ``[B, A, F]`` (the traces' pending updates
+        applied: the exact weights)."""
+        theta, _ = self.agent.exact_weights(self.state)
+        return self.steps.astype(np.int64), self.returns.copy(), torch.from_numpy(theta)
 
     def state_dict(self) -> dict:
         arrays = {}
