@@ -1,13 +1,16 @@
-"""Plain numpy oracle of the agent-step contract (docs/architecture.md), one trial, dense traces.
+"""Plain numpy oracle of the agent-step contract (docs/architecture.md), one trial.
 
-Written straight from the contract, with dense traces ``e[A, F]`` and ``e_phi[A, F]``; it shares only the
-scalar physics with the kernels (tested against gymnasium separately).
+Written straight from the contract, with the spec's lazily applied traces (:mod:`lazy_reference`, checked
+against dense traces ``e <- gamma lambda e`` in test_kernel_traces.py): their reads differ from dense traces
+in the last bits, enough to flip exact ties of ``Q(x', a') == max Q(x', .)``, so the oracle reads as the
+engines do. It shares only the scalar physics with the kernels (tested against gymnasium separately).
 """
 from __future__ import annotations
 
 import math
 
 import numpy as np
+from lazy_reference import LazyTraces
 
 from pts_torchrl.kernels.mappings import Mapping
 from pts_torchrl.kernels.physics import env_step
@@ -87,15 +90,30 @@ class RefAgent:
         self.start = agent.env.start[b].copy()
         self.w = theta.astype(np.float64).copy()
         self.phi = phi.astype(np.float64).copy()
-        self.e = np.zeros_like(self.w)
-        self.e_phi = np.zeros_like(self.w)
+        n_active, gl, thr = self.t_.n_tilings, self.lp.gamma * self.lp.lmbda, self.lp.trace_threshold
+        self.shared = self.sh.mode == 1 and self.lp.sarsa
+        self.tr = LazyTraces(self.w.shape[1], n_active, gl, thr, 2 if self.shared else 1)
+        self.tr_phi = LazyTraces(self.w.shape[1], n_active, gl, thr, 1)
         self.psi = psi
         self.s = self.start.copy()
         self.x = self.feats(self.s)
         self.t = 0
         self.ret = 0.0
         self.steps, self.returns = [], []
-        self.a = self.behave(self.s, self.x, q_values(self.w, self.x), initial_u)
+        self.a = self.behave(self.s, self.x, self.q(self.x), initial_u)
+
+    def q(self, x):
+        out = [0.0] * self.w.shape[0]
+        self.tr.values(self.w, 0, list(x), self.tr.now, out)
+        return np.array(out)
+
+    def phi_values(self, x):
+        out = [0.0] * self.w.shape[0]
+        if self.shared:
+            self.tr.values(self.phi, 1, list(x), self.tr.now, out)
+        else:
+            self.tr_phi.values(self.phi, 0, list(x), self.tr_phi.now, out)
+        return np.array(out)
 
     def feats(self, s):
         t = self.t_
@@ -103,7 +121,7 @@ class RefAgent:
 
     def potential_all(self, s, x):
         if self.sh.mode == 1:
-            return q_values(self.phi, x)
+            return self.phi_values(x)
         return np.array([self.src.r_pi(s, a) for a in range(self.w.shape[0])])
 
     def behave(self, s, x, q, u):
@@ -114,14 +132,6 @@ class RefAgent:
         if u[3] < self.lp.epsilon:
             return min(math.floor(u[4] * len(q)), len(q) - 1)
         return tie_pick(q, u[5])
-
-    def replace(self, e, x, a):
-        e[:, x] = 0.0
-        e[a, x] = 1.0
-
-    def decay_traces(self, e):
-        e *= self.lp.gamma * self.lp.lmbda
-        e[e < self.lp.trace_threshold] = 0.0
 
     def pot_state(self, s):
         return self.sh.scale * (math.pi - abs(s[self.sh.dim]))
@@ -135,41 +145,56 @@ class RefAgent:
         trunc = self.t >= self.env.cap and not term
         done = term or trunc
         x2 = self.feats(s2)
-        q2 = q_values(self.w, x2)
+        q2 = self.q(x2)
         a2 = self.behave(s2, x2, q2, u[0])
         greedy = q2[a2] == q2.max()
         c = 0.0 if term else 1.0
+        xl, x2l = list(x), list(x2)
+        tr, ws = self.tr, ([self.w, self.phi] if self.shared else [self.w])
         f_shape = 0.0
-        if sh.mode == 1:
-            phi_sa = lin(self.phi, x, a)
-            r_pi = self.src.r_pi(s, a)
-            self.replace(self.e_phi, x, a)
-            delta_phi = -r_pi + gamma * c * lin(self.phi, x2, a2) - phi_sa
-            self.phi += sh.beta * delta_phi * self.e_phi
-            self.decay_traces(self.e_phi)
-            f_shape = gamma * c * lin(self.phi, x2, a2) - phi_sa
+        if self.shared:  # one trace structure, Q table 0 and Phi table 1
+            tr.begin()
+            tr.visit(ws, xl, a)
+            phi_sa = tr.value(self.phi, 1, xl, a, tr.now)
+            step_phi = sh.beta * (-self.src.r_pi(s, a) + gamma * c * tr.value(self.phi, 1, x2l, a2, tr.now) - phi_sa)
+            tr.append(1, step_phi)
+            f_shape = gamma * c * tr.value(self.phi, 1, x2l, a2, tr.now + 1) - phi_sa
+        elif sh.mode == 1:
+            pt = self.tr_phi
+            pt.begin()
+            pt.visit([self.phi], xl, a)
+            phi_sa = pt.value(self.phi, 0, xl, a, pt.now)
+            delta_phi = -self.src.r_pi(s, a) + gamma * c * pt.value(self.phi, 0, x2l, a2, pt.now) - phi_sa
+            pt.append(0, sh.beta * delta_phi)
+            f_shape = gamma * c * pt.value(self.phi, 0, x2l, a2, pt.now + 1) - phi_sa
+            pt.end([self.phi], done)
         elif sh.mode == 2:
             f_shape = gamma * c * self.src.r_pi(s2, a2) - self.src.r_pi(s, a)
         elif sh.mode == 3:
             f_shape = gamma * c * self.pot_state(s2) - self.pot_state(s)
-        q_sa = lin(self.w, x, a)
-        self.replace(self.e, x, a)
+        if not self.shared:
+            tr.begin()
+            tr.visit(ws, xl, a)
+        q_sa = tr.value(self.w, 0, xl, a, tr.now)
         target = q2[a2] if lp.sarsa else q2.max()
-        delta = r + f_shape + gamma * c * target - q_sa
-        self.w += lp.alpha * delta * self.e
-        if done or (not lp.sarsa and not greedy):
-            self.e[:] = 0.0
-        else:
-            self.decay_traces(self.e)
+        tr.append(0, lp.alpha * ((r + f_shape) + (gamma * c) * target - q_sa))
+        tr.end(ws, done or (not lp.sarsa and not greedy))
         self.ret += r
         if done:
             self.steps.append(self.t)
             self.returns.append(self.ret)
             self.t, self.ret = 0, 0.0
-            self.e_phi[:] = 0.0
             if self.use_ppr:
                 self.psi *= self.decay
             s2 = self.start.copy()
             x2 = self.feats(s2)
-            a2 = self.behave(s2, x2, q_values(self.w, x2), u[1])
+            a2 = self.behave(s2, x2, self.q(x2), u[1])
         self.s, self.x, self.a = s2, x2, a2
+
+    def exact_weights(self):
+        """``w`` and ``phi`` with the traces' pending updates applied (copies)."""
+        w, phi = self.w.copy(), self.phi.copy()
+        self.tr.materialize([w, phi] if self.shared else [w])
+        if self.sh.mode == 1 and not self.shared:
+            self.tr_phi.materialize([phi])
+        return w, phi

@@ -76,6 +76,7 @@ def test_fused_equals_dense_reference(name):
         draws = rng.random((400, B, 2, 6))
         st.cursor[:] = 0
         agent.run_chunk(st, draws, max_ep, steps, rets)
+        theta, phi = agent.exact_weights(st)  # the raw tables plus the traces' pending updates
         for b, ref in enumerate(refs):
             for row in draws[:, b]:
                 ref.step(row)
@@ -85,8 +86,9 @@ def test_fused_equals_dense_reference(name):
             np.testing.assert_array_equal(rets[b, :n], ref.returns)
             assert st.action[b] == ref.a and st.t[b] == ref.t
             np.testing.assert_array_equal(st.state[b], ref.s)
-            np.testing.assert_allclose(st.theta[b], ref.w, rtol=0, atol=1e-9)
+            ref_theta, ref_phi = ref.exact_weights()
+            np.testing.assert_array_equal(theta[b], ref_theta)
             if agent.shaping.mode == 1:
-                np.testing.assert_allclose(st.phi[b], ref.phi, rtol=0, atol=1e-9)
+                np.testing.assert_array_equal(phi[b], ref_phi)
             assert st.psi[b] == pytest.approx(ref.psi, abs=1e-15)
     assert st.episodes.min() >= 2, "the comparison should cross episode boundaries"
