@@ -113,23 +113,25 @@ def test_trace_length_counts_the_decays_a_trace_survives():
 
 def test_a_trace_lives_exactly_to_its_threshold_age_on_both_paths():
     """gamma lambda = 0.5, threshold 0.125: a trace adds 1, 0.5, 0.25, 0.125 (age 3 = threshold), then nothing."""
-    from pts_torchrl.kernels.traces import trace_capacity, trace_replace, trace_update_decay
+    from pts_torchrl.kernels.buffers import allocate_traces
+    from pts_torchrl.kernels.traces import append, begin, end, materialize, trial_traces, visit
     from pts_torchrl.learners import ReplacingTraces
 
     steps, n_features = 9, 10
     traces = ReplacingTraces(1, n_active=1, gamma_lambda=0.5, threshold=0.125)
     weight = torch.zeros(1, 1, n_features, dtype=torch.float64)
     w = np.zeros((1, n_features))
-    cap = trace_capacity(1, 1.0, 0.5, 0.125, n_features)
-    feat, act, val = np.zeros(cap, np.int32), np.zeros(cap, np.int32), np.zeros(cap)
-    pos, count = np.full(n_features, -1, np.int32), 0
+    lazy = trial_traces(allocate_traces(1, n_features, 1, 0.5, 0.125), 0)
     added = []
     for k in range(steps):  # feature k at step k: feature 0's trace only ages
         before = weight[0, 0, 0].item()
         traces.visit(torch.tensor([[k]]), torch.tensor([[k]]), torch.tensor([True]))
         traces.add_to(weight, torch.tensor([1.0]))
         added.append(weight[0, 0, 0].item() - before)
-        count = trace_replace(feat, act, val, pos, count, np.array([k]), 0)
-        count = trace_update_decay(w, feat, act, val, pos, count, 1.0, 0.5, 0.125)
+        begin(lazy)
+        visit(lazy, w, w, np.array([k]), 0)
+        append(lazy, 0, 1.0)
+        end(lazy, w, w, False)
     assert added == [1.0, 0.5, 0.25, 0.125] + [0.0] * (steps - 4)
-    assert w[0, 0] == weight[0, 0, 0].item() == 1.875 and count == 3  # live after the last decay: ages 1, 2, 3
+    materialize(lazy, w, w)
+    assert w[0, 0] == weight[0, 0, 0].item() == 1.875 and lazy.powers.shape[0] == 4  # 4 updates per visit
