@@ -19,3 +19,9 @@ _OPTIONS = {"cache": CACHE, "_nrt": False} if hasattr(CPUTargetOptions, "_nrt") 
 def leaf(fn):
     """Compile ``fn`` (no array allocation, no slicing that needs NRT) as a cached, NRT-free njit function."""
     return nb.njit(**_OPTIONS)(fn)
+
+
+def inlined_leaf(fn):
+    """:func:`leaf`, inlined into its callers at numba's IR level (``inline="always"``): for small helpers called
+    per feature, whose many array arguments (a tuple of eight trace arrays) would otherwise be passed per call."""
+    return nb.njit(inline="always", **_OPTIONS)(fn)

@@ -24,7 +24,7 @@ import numba as nb
 import numpy as np
 
 from pts_torchrl._numba_cache import CACHE
-from pts_torchrl.kernels._jit import leaf
+from pts_torchrl.kernels._jit import inlined_leaf, leaf
 
 NOW, N_CUTS = 0, 1  # the two entries of ``clock``
 
@@ -83,7 +83,7 @@ def trial_traces(tr, b):
                       tr.ring[b], tr.powers)
 
 
-@leaf
+@inlined_leaf
 def pending(tr, k, f, now_k):
     """Table ``k``'s not yet applied update of ``w[vis_a[f], f]`` from the steps ``< now_k`` (the spec's formula).
 
@@ -151,7 +151,7 @@ def begin(tr):
     tr.cuts_before[now & (tr.cut_time.shape[0] - 1)] = tr.clock[N_CUTS]
 
 
-@leaf
+@inlined_leaf
 def flush(tr, w, w2, f, now_k):
     """Apply and retire the live visit of ``f``: ``w[vis_a[f], f] += pending(0)`` (and ``w2 += pending(1)``)."""
     if tr.vis_t[f] < 0:
