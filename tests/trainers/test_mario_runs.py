@@ -62,7 +62,7 @@ def test_mario_runs_see_enemies_and_both_paths_learn_the_same_weights():
     for got, want in zip(fused.results(), plain.results()):
         assert np.array_equal(np.asarray(got), np.asarray(want))
     phi = plain.trainer.shaping.phi.weight
-    assert torch.equal(torch.from_numpy(fused.state.phi), phi)
+    assert torch.equal(torch.from_numpy(fused.agent.exact_weights(fused.state)[1]), phi)
     visited = phi.abs().sum(1).nonzero()[:, 1]
     assert bool((visited % 442 != 441).any()), "no state with an enemy in view was visited"
 

@@ -45,7 +45,7 @@ def phi_weights(run) -> np.ndarray | None:
     if hasattr(run, "trainer"):
         phi = getattr(run.trainer.shaping, "phi", None)
         return None if phi is None or run.trainer.shaping.static else phi.weight.numpy()
-    return run.state.phi if run.state.phi.shape[-1] > 1 else None
+    return run.agent.exact_weights(run.state)[1] if run.state.phi.shape[-1] > 1 else None  # pending updates applied
 
 
 def run_to_end(setup: RunSetup):
