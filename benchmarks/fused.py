@@ -51,7 +51,7 @@ def _train(agent: FusedAgent, q0: float, episodes: int, gen: torch.Generator, dt
     rets = np.zeros((agent.batch, episodes))
     while not agent.run_chunk(st, _chunk(gen, 2000, agent.batch), episodes, steps, rets):
         st.cursor[:] = 0
-    return st.theta
+    return agent.exact_weights(st)[0]
 
 
 def _chunk(gen: torch.Generator, rows: int, batch: int) -> np.ndarray:
