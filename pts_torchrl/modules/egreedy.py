@@ -12,17 +12,26 @@ from pts_torchrl.modules.draw_slots import N_DRAWS, U_ACTION, U_EXPLORE, U_TIE
 
 
 def pick(u: torch.Tensor, n: int) -> torch.Tensor:
-    """``floor(u * n)`` as int64 in ``[0, n)`` for uniforms ``u`` in ``[0, 1)``."""
-    return torch.floor(u * n).to(torch.int64).clamp_(max=n - 1)
+    """``floor(u * n)`` as int64 in ``[0, n)`` for uniforms ``u`` in ``[0, 1)`` (truncation is floor for ``u * n >= 0``)."""
+    return (u * n).to(torch.int64).clamp_(max=n - 1)
 
 
 def greedy_action(action_value: torch.Tensor, u_tie: torch.Tensor) -> torch.Tensor:
     """The greedy action ``[B]``, ties broken uniformly: the ``floor(u_tie n_ties)``-th maximiser."""
-    is_max = action_value == action_value.max(-1, keepdim=True).values
-    n_ties = is_max.sum(-1)
-    rank = torch.minimum(torch.floor(u_tie * n_ties).to(torch.int64), n_ties - 1)
-    chosen = is_max & (is_max.cumsum(-1) == (rank + 1)[:, None])
-    return chosen.to(torch.int8).argmax(-1)
+    return _greedy_choice(action_value, u_tie)[0]
+
+
+def _greedy_choice(action_value: torch.Tensor, u_tie: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """The tie-broken greedy action ``[B]`` and the maximisers ``[B, A]`` (bool).
+
+    With ``c`` the running count of maximisers in index order, the ``r``-th maximiser (``r = floor(u n_ties)``,
+    at most ``n_ties - 1``) is the first index with ``c > r``, i.e. the number of indices with ``c <= r``;
+    for integer ``c``, ``c <= floor(y)`` is ``c <= y``, so no floor is needed (four reductions in all).
+    """
+    is_max = action_value == action_value.amax(-1, keepdim=True)
+    count = is_max.cumsum(-1)
+    rank = torch.minimum(u_tie[:, None] * count[:, -1:], count[:, -1:] - 1)
+    return (count <= rank).sum(-1), is_max
 
 
 def is_greedy(action_value: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
@@ -38,9 +47,9 @@ def epsilon_greedy(action_value: torch.Tensor, draws: torch.Tensor, epsilon: flo
     otherwise greedy with uniform tie-breaking (Sutton & Barto 2018, section 2.2).
     """
     n_actions = action_value.shape[-1]
-    explore = draws[:, U_EXPLORE] < epsilon
-    action = torch.where(explore, pick(draws[:, U_ACTION], n_actions), greedy_action(action_value, draws[:, U_TIE]))
-    return action, is_greedy(action_value, action)
+    greedy, is_max = _greedy_choice(action_value, draws[:, U_TIE])
+    action = torch.where(draws[:, U_EXPLORE] < epsilon, pick(draws[:, U_ACTION], n_actions), greedy)
+    return action, is_max.gather(-1, action[:, None]).squeeze(-1)
 
 
 def uniform_draws(n: int, generator: torch.Generator | None, device: torch.device) -> torch.Tensor:
