@@ -7,7 +7,7 @@ import torch
 from torch import nn
 
 from pts_torchrl.learners.traces import trace_length
-from pts_torchrl.modules.linear_q import tiling_sum
+from pts_torchrl.learners.tiling_sum import tiling_sum
 
 
 class LazyTraces(nn.Module):
@@ -35,7 +35,9 @@ class LazyTraces(nn.Module):
                  threshold: float = 1e-3, n_tables: int = 1, *, device: torch.device | str | None = None) -> None:
         super().__init__()
         self.length = length = trace_length(gamma_lambda, threshold)
-        self.block, self.ring_steps = (length + 1) // 2, length + 1
+        # rings of steps (prefix sums, cuts: >= L + 1 entries) and of visit slots (>= L): powers of two, so an
+        # index is a bitwise and (any such length gives the same numbers)
+        self.block, self.ring_steps, self.slots = (length + 1) // 2, 1 << length.bit_length(), 1 << (length - 1).bit_length()
         self.n_actions, self.n_features, self.n_active, self.n_tables = n_actions, n_features, n_active, n_tables
         power = [1.0]
         for _ in range(1, length):
@@ -49,7 +51,7 @@ class LazyTraces(nn.Module):
         self.register_buffer("cuts_before", torch.zeros(batch, self.ring_steps, dtype=torch.int64, device=device))
         self.register_buffer("cut_time", torch.zeros(batch, self.ring_steps, dtype=torch.int64, device=device))
         self.register_buffer("visit_code", torch.full((batch, n_features), -1, dtype=torch.int64, device=device))
-        self.register_buffer("ring", torch.full((batch, length, n_active), -1, dtype=torch.int64, device=device))
+        self.register_buffer("ring", torch.full((batch, self.slots, n_active), -1, dtype=torch.int64, device=device))
         self.register_buffer("trial", torch.arange(batch, device=device), persistent=False)
         self.register_buffer("action_ids", torch.arange(n_actions, device=device), persistent=False)
 
@@ -65,20 +67,20 @@ class LazyTraces(nn.Module):
         ``E = min(end, S + Lb - 1)``: ``acc = (P(E) - base) / gl^s``; ``+ P(S + 2 Lb - 1) gl^(Lb - s)`` if
         ``end >= S + 2 Lb``; ``+ P(end) gl^(B - t_f)`` if ``end >= S + Lb`` (``B = S + 2 Lb`` or ``S + Lb``).
         """
-        length, ring, block = self.length, self.ring_steps, self.block
+        length, ring, block = self.length, self.ring_steps - 1, self.block
         tf = visit_time.clamp(min=0)
         end = torch.minimum(now[:, None] - 1, tf + (length - 1))
-        cuts = self.cuts_before.gather(1, tf % ring)
-        end = torch.where(cuts < self.n_cuts[:, None], torch.minimum(end, self.cut_time.gather(1, cuts % ring)), end)
+        cuts = self.cuts_before.gather(1, tf & ring)
+        end = torch.where(cuts < self.n_cuts[:, None], torch.minimum(end, self.cut_time.gather(1, cuts & ring)), end)
         prefix, power = self.prefix[k], self.power
         s = tf % block
         start = tf - s
-        base = torch.where(s > 0, prefix.gather(1, (tf - 1) % ring), 0.0)
-        acc = (prefix.gather(1, torch.minimum(end, start + block - 1) % ring) - base) / power[s]
+        base = torch.where(s > 0, prefix.gather(1, (tf - 1) & ring), 0.0)
+        acc = (prefix.gather(1, torch.minimum(end, start + block - 1) & ring) - base) / power[s]
         two = end >= start + 2 * block
-        acc = acc + torch.where(two, prefix.gather(1, (start + 2 * block - 1) % ring) * power[block - s], 0.0)
+        acc = acc + torch.where(two, prefix.gather(1, (start + 2 * block - 1) & ring) * power[block - s], 0.0)
         tail = power[torch.where(two, 2 * block - s, block - s)]
-        acc = acc + torch.where(end >= start + block, prefix.gather(1, end % ring) * tail, 0.0)
+        acc = acc + torch.where(end >= start + block, prefix.gather(1, end & ring) * tail, 0.0)
         return torch.where((visit_time >= 0) & (end >= tf), acc, 0.0)
 
     def _terms(self, weight: torch.Tensor, k: int, features: torch.Tensor, now: torch.Tensor) -> tuple:
@@ -110,7 +112,7 @@ class LazyTraces(nn.Module):
 
     def begin(self, active: torch.Tensor) -> None:
         """Start step ``now``: ``cuts_before[now] = n_cuts``."""
-        slot = (self.now % self.ring_steps)[:, None]
+        slot = (self.now & (self.ring_steps - 1))[:, None]
         self.cuts_before.scatter_(1, slot, torch.where(active, self.n_cuts, self.cuts_before.gather(1, slot)[:, 0])[:, None])
 
     def visit(self, weights: Sequence[torch.Tensor], features: torch.Tensor, action: torch.Tensor,
@@ -127,7 +129,7 @@ class LazyTraces(nn.Module):
         new = torch.where(active[:, None], (self.now * self.n_actions + action)[:, None], code)
         self.visit_code.scatter_(1, features, new)
         ring = self.ring.view(-1, self.n_active)
-        slot = self.trial * self.length + self.now % self.length
+        slot = self.trial * self.slots + (self.now & (self.slots - 1))
         ring[slot] = torch.where(active[:, None], features, ring[slot])
 
     def append(self, k: int, step: torch.Tensor, active: torch.Tensor) -> None:
@@ -135,8 +137,8 @@ class LazyTraces(nn.Module):
         ``P(now - 1) + c gl^(now mod Lb)``."""
         prefix, now = self.prefix[k], self.now
         s = now % self.block
-        new = torch.where(s == 0, step, prefix.gather(1, ((now - 1) % self.ring_steps)[:, None])[:, 0] + step * self.power[s])
-        slot = (now % self.ring_steps)[:, None]
+        new = torch.where(s == 0, step, prefix.gather(1, ((now - 1) & (self.ring_steps - 1))[:, None])[:, 0] + step * self.power[s])
+        slot = (now & (self.ring_steps - 1))[:, None]
         prefix.scatter_(1, slot, torch.where(active, new, prefix.gather(1, slot)[:, 0])[:, None])
 
     def end(self, weights: Sequence[torch.Tensor], cut: torch.Tensor, active: torch.Tensor) -> None:
@@ -145,7 +147,7 @@ class LazyTraces(nn.Module):
         record = cut & active
         self._record_cut(record, self.now)
         ring = self.ring.view(-1, self.n_active)
-        slot = self.trial * self.length + (self.now + 1) % self.length
+        slot = self.trial * self.slots + ((self.now - self.length + 1) & (self.slots - 1))
         features = ring[slot]
         visit_time, visit_action = self._decode(self.visit_code.gather(1, features.clamp(min=0)))
         expiring = active[:, None] & (features >= 0) & (visit_time == (self.now - self.length + 1)[:, None])
@@ -156,13 +158,13 @@ class LazyTraces(nn.Module):
         self.now += active
 
     def _record_cut(self, record: torch.Tensor, time: torch.Tensor) -> None:
-        slot = (self.n_cuts % self.ring_steps)[:, None]
+        slot = (self.n_cuts & (self.ring_steps - 1))[:, None]
         self.cut_time.scatter_(1, slot, torch.where(record, time, self.cut_time.gather(1, slot)[:, 0])[:, None])
         self.n_cuts += record
 
     def clear(self, mask: torch.Tensor) -> None:
         """``e <- 0`` between steps for the trials in ``mask`` ``[B]``: a cut at ``now - 1`` unless one is there."""
-        last = self.cut_time.gather(1, ((self.n_cuts - 1) % self.ring_steps)[:, None])[:, 0]
+        last = self.cut_time.gather(1, ((self.n_cuts - 1) & (self.ring_steps - 1))[:, None])[:, 0]
         recorded = (self.n_cuts > 0) & (last == self.now - 1)
         self._record_cut(mask & (self.now > 0) & ~recorded, self.now - 1)
 

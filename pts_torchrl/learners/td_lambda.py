@@ -7,7 +7,7 @@ import torch
 from torch import nn
 
 from pts_torchrl.learners.td_errors import q_learning_td_error, sarsa_td_error
-from pts_torchrl.learners.traces import ReplacingTraces
+from pts_torchrl.learners.lazy_traces import LazyTraces
 
 if TYPE_CHECKING:
     from pts_torchrl.modules.linear_q import LinearQ
@@ -27,6 +27,10 @@ class TDLambda(nn.Module):
     3. ``theta += alpha delta e``;
     4. ``e <- 0`` at the end of an episode and, for Q(lambda), after a non-greedy ``a'`` (Watkins' cut);
        otherwise ``e <- gamma lambda e``, traces under ``trace_threshold`` dropped.
+
+    The traces are applied lazily (:class:`~pts_torchrl.learners.lazy_traces.LazyTraces`): per step the
+    work is O(n_active x actions); ``q``'s reads see the pending updates, :meth:`flush` writes them into
+    ``q.weight`` once every trial's last step has ended (the online trainer does at a run's end).
 
     A truncated episode bootstraps from ``s'`` (pass ``terminated=False``, ``done=True``).
 
@@ -51,8 +55,9 @@ class TDLambda(nn.Module):
             raise ValueError(f"need alpha > 0, 0 < gamma <= 1, 0 <= lambda <= 1; got {alpha}, {gamma}, {lmbda}")
         self.q, self.algorithm = q, algorithm
         self.alpha, self.gamma, self.lmbda = alpha, gamma, lmbda
-        self.traces = ReplacingTraces(q.weight.shape[0], q.n_active, gamma * lmbda, trace_threshold,
-                                      device=q.weight.device)
+        self.traces = LazyTraces(q.weight.shape[0], q.n_actions, q.n_features, q.n_active, gamma * lmbda,
+                                 trace_threshold, device=q.weight.device)
+        q.attach(self.traces)
 
     def update(self, features: torch.Tensor, action: torch.Tensor, reward: torch.Tensor, next_action_value: torch.Tensor,
                next_action: torch.Tensor, next_greedy: torch.Tensor, terminated: torch.Tensor, done: torch.Tensor,
@@ -64,9 +69,11 @@ class TDLambda(nn.Module):
         """
         if active is None:
             active = torch.ones_like(done)
-        index = self.q.flat_index(features, action)  # checked once: no index reaches another trial
-        self.traces.visit(features, index, active)
-        q_sa = self.q.value_at(index).to(torch.float64)
+        self.q.flat_index(features, action)  # the range check: no index reaches another trial
+        weights = [self.q.weight]
+        self.traces.begin(active)
+        self.traces.visit(weights, features, action, active)
+        q_sa = self.traces.value(self.q.weight, 0, features, action).to(torch.float64)
         discount = self.gamma * (~terminated).to(torch.float64)
         reward = reward.to(torch.float64)
         next_action_value = next_action_value.to(torch.float64)
@@ -77,9 +84,13 @@ class TDLambda(nn.Module):
             delta = sarsa_td_error(q_sa, reward, discount, next_action_value, next_action)
             cut = done
         delta = torch.where(active, delta, torch.zeros_like(delta))
-        self.traces.add_to(self.q.weight, self.alpha * delta)
-        self.traces.clear(cut | ~active)
+        self.traces.append(0, self.alpha * delta, active)
+        self.traces.end(weights, cut, active)
         return delta
+
+    def flush(self) -> None:
+        """Write every pending update into ``q.weight`` (after each trial's last step: an episode end cut it)."""
+        self.traces.materialize([self.q.weight], in_place=True)
 
 
 def WatkinsQLambda(q: LinearQ, alpha: float, gamma: float, lmbda: float, trace_threshold: float = 1e-3) -> TDLambda:

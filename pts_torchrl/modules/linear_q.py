@@ -8,14 +8,7 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from tensordict.utils import NestedKey
 
-
-def tiling_sum(weights: torch.Tensor) -> torch.Tensor:
-    """``sum_k weights[..., k]`` added left to right, in tiling order, as the fused kernels add.
-
-    ``torch.sum`` reduces in vectorised partial sums, which differ from a sequential sum in the last
-    bit; a cumulative sum is a sequential scan, so float64 values are bit-identical on both engines.
-    """
-    return weights.cumsum(-1)[..., -1]
+from pts_torchrl.learners.tiling_sum import tiling_sum
 
 
 class LinearQ(TensorDictModuleBase):
@@ -71,6 +64,19 @@ class LinearQ(TensorDictModuleBase):
         self.n_actions, self.n_features, self.n_active = n_actions, n_features, n_active
         weight = torch.full((batch_size, n_actions, n_features), initial_value / n_active, dtype=dtype, device=device)
         self.register_buffer("weight", weight)
+        self._reads = None  # (traces, table) once a learner with lazily applied traces attaches
+
+    def attach(self, traces, table: int = 0) -> None:
+        """Reads see table ``table`` of ``traces``' pending updates (a learner with lazily applied traces,
+        :class:`~pts_torchrl.learners.lazy_traces.LazyTraces`, owns them; ``weight`` holds the applied part)."""
+        self._reads = (traces, table)
+
+    def exact_weight(self) -> torch.Tensor:
+        """The weights with every pending update applied (a copy when traces are attached; ``weight`` itself otherwise)."""
+        if self._reads is None:
+            return self.weight
+        traces, table = self._reads
+        return traces.materialize([self.weight] * (table + 1))[table]
 
     @classmethod
     def from_weight(cls, weight: torch.Tensor, n_active: int, **keys: NestedKey) -> "LinearQ":
@@ -109,6 +115,9 @@ class LinearQ(TensorDictModuleBase):
         self._check(features)
         index = features[:, None, :].expand(-1, self.n_actions, -1)
         try:
+            if self._reads is not None:
+                traces, table = self._reads
+                return traces.values(self.weight, table, features)
             return tiling_sum(torch.gather(self.weight, 2, index))
         except RuntimeError:  # gather checks the bounds itself: say which
             self._range_error(features)
@@ -116,10 +125,14 @@ class LinearQ(TensorDictModuleBase):
 
     def value(self, features: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """``Q(s, a)`` ``[B]`` of features ``[B, n_active]`` and actions ``[B]``."""
-        return self.value_at(self.flat_index(features, action))
+        index = self.flat_index(features, action)
+        if self._reads is not None:
+            traces, table = self._reads
+            return traces.value(self.weight, table, features, action)
+        return self.value_at(index)
 
     def value_at(self, index: torch.Tensor) -> torch.Tensor:
-        """``Q`` ``[B]`` summed over the weights at positions ``index`` ``[B, n_active]`` (:meth:`flat_index`)."""
+        """The stored weights (no pending updates) at positions ``index`` ``[B, n_active]`` (:meth:`flat_index`), summed."""
         return tiling_sum(self.weight.view(-1)[index])
 
     def flat_index(self, features: torch.Tensor, action: torch.Tensor) -> torch.Tensor:

@@ -7,6 +7,7 @@ from typing import Callable
 import torch
 from torch import nn
 
+from pts_torchrl.learners.td_lambda import TDLambda
 from pts_torchrl.modules.draw_slots import NEXT, RESET
 from pts_torchrl.modules.egreedy import is_greedy
 from pts_torchrl.modules.transition import Transition
@@ -72,6 +73,12 @@ class OnlineTrainer(nn.Module):
             self.action, _ = behaviour.select(self.selection_values(self.features, observation), observation,
                                               self.draws.initial())
         self.agent_steps = 0
+        self._refresh_active()
+
+    def _refresh_active(self) -> None:
+        """The unfinished trials, their number and ``finished``, updated when episodes end (no per-step sync)."""
+        self._active = self.episode < self.episodes
+        self._n_active = int(self._active.sum())
 
     def selection_values(self, features: torch.Tensor, observation: torch.Tensor,
                          values: torch.Tensor | None = None) -> torch.Tensor:
@@ -79,13 +86,18 @@ class OnlineTrainer(nn.Module):
         values = self.q.values(features) if values is None else values
         return values + self.shaping.potential(features, observation) if self.corrected_selection else values
 
+    def load_state_dict(self, state_dict, strict: bool = True, assign: bool = False):
+        result = super().load_state_dict(state_dict, strict, assign)
+        self._refresh_active()
+        return result
+
     @property
     def active(self) -> torch.Tensor:
-        return self.episode < self.episodes
+        return self._active
 
     @property
     def finished(self) -> bool:
-        return not bool(self.active.any())
+        return self._n_active == 0
 
     @torch.no_grad()
     def step(self) -> None:
@@ -101,17 +113,19 @@ class OnlineTrainer(nn.Module):
         next_values = self.q.values(next_features)
         draws = self.draws.next_step()
         next_observation = task.observation(next_state)
-        next_action, _ = self.behaviour.select(self.selection_values(next_features, next_observation, next_values),
-                                               next_observation, draws[:, NEXT])
-        next_greedy = is_greedy(next_values, next_action)  # Watkins' cut looks at Q, whatever the selection
+        next_action, next_greedy = self.behaviour.select(
+            self.selection_values(next_features, next_observation, next_values), next_observation, draws[:, NEXT])
+        if self.corrected_selection:  # Watkins' cut looks at Q, whatever the selection
+            next_greedy = is_greedy(next_values, next_action)
         total_reward = reward.to(torch.float64)
         if self.shaping is not None:
             transition = Transition(features, action, task.observation(state), next_features, next_action,
                                     next_observation, terminated, done, active)
             total_reward = total_reward + self.shaping.shaping_reward(transition)
         self.learner.update(features, action, total_reward, next_values, next_action, next_greedy, terminated, done, active)
-        self.episode_return += torch.where(active, reward.to(torch.float64), 0.0)
-        self.agent_steps += int(active.sum())
+        reward = reward.to(torch.float64)
+        self.episode_return += reward if self._n_active == active.shape[0] else torch.where(active, reward, 0.0)
+        self.agent_steps += self._n_active
         if bool(done.any()):
             next_state, next_features, next_action = self._end_episodes(done, active, next_state, next_features,
                                                                         next_action, draws[:, RESET])
@@ -126,6 +140,11 @@ class OnlineTrainer(nn.Module):
         self.episode_step.masked_fill_(done, 0)
         self.episode_return.masked_fill_(done, 0.0)
         self.behaviour.end_episodes(ended)
+        self._refresh_active()
+        if self.finished:  # every trial's last step was cut: nothing pends any more
+            for module in self.modules():
+                if isinstance(module, TDLambda):
+                    module.flush()
         next_state = self.task.reset(next_state, done)
         next_features = torch.where(done[:, None], self.task.features(next_state), next_features)
         observation = self.task.observation(next_state)

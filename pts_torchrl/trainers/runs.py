@@ -114,7 +114,7 @@ class TorchRun:
     def results(self) -> tuple[np.ndarray, np.ndarray, torch.Tensor]:
         """Steps ``[B, E]``, returns ``[B, E]`` and the final Q weights ``[B, A, F]``."""
         t = self.trainer
-        return t.steps.cpu().numpy().copy(), t.returns.cpu().numpy().copy(), t.q.weight.detach().cpu().clone()
+        return t.steps.cpu().numpy().copy(), t.returns.cpu().numpy().copy(), t.q.exact_weight().detach().cpu().clone()
 
     def state_dict(self) -> dict:
         t = self.trainer

@@ -15,25 +15,37 @@ def make(batch, algorithm, n_actions=3, n_tilings=3, tiles_per_tiling=6, lmbda=0
     return q, TDLambda(q, algorithm, alpha=0.1 / n_tilings, gamma=gamma, lmbda=lmbda, trace_threshold=threshold)
 
 
-def random_transitions(n, batch, n_tilings=3, tiles_per_tiling=6, n_actions=3, seed=0):
-    """Random features, actions, rewards, next actions, greedy flags, terminations and truncations."""
+def random_transitions(n, batch, n_tilings=3, tiles_per_tiling=6, n_actions=3, seed=0, arbitrary_slots=False):
+    """Random features, actions, rewards, next actions, greedy flags, terminations and truncations.
+
+    Tiled: slot i holds a feature of tiling i (a tile coder); ``arbitrary_slots``: any distinct features in
+    any slots (a hashed coder, a user's sparse encoder).
+    """
     rng = np.random.default_rng(seed)
     base = np.arange(n_tilings) * tiles_per_tiling
-    feats = rng.integers(0, tiles_per_tiling, size=(n + 1, batch, n_tilings)) + base
+
+    def features(*shape):
+        if arbitrary_slots:
+            draws = rng.random((*shape, n_tilings * tiles_per_tiling)).argsort(-1)
+            return draws[..., :n_tilings]
+        return rng.integers(0, tiles_per_tiling, size=(*shape, n_tilings)) + base
+
+    feats = features(n + 1, batch)
     return dict(
         x=feats, a=rng.integers(0, n_actions, size=(n + 1, batch)), r=rng.normal(size=(n, batch)),
-        x_final=rng.integers(0, tiles_per_tiling, size=(n, batch, n_tilings)) + base,
+        x_final=features(n, batch),
         greedy=rng.random((n, batch)) < 0.8, terminated=rng.random((n, batch)) < 0.03,
         truncated=rng.random((n, batch)) < 0.03,
     )
 
 
+@pytest.mark.parametrize("arbitrary_slots", [False, True])
 @pytest.mark.parametrize("algorithm", ["q_lambda", "sarsa_lambda"])
-def test_sparse_traces_equal_dense_traces_over_thousands_of_transitions(algorithm):
+def test_lazy_traces_equal_dense_traces_over_thousands_of_transitions(algorithm, arbitrary_slots):
     batch, steps = 3, 3000
     q, learner = make(batch, algorithm)
     dense = [DenseTDLambda(3, 18, -0.5, algorithm, 0.1 / 3, 0.95, 0.9, 1e-3) for _ in range(batch)]
-    data = random_transitions(steps, batch)
+    data = random_transitions(steps, batch, arbitrary_slots=arbitrary_slots)
     for t in range(steps):
         done = data["terminated"][t] | data["truncated"][t]
         x_next = np.where(done[:, None], data["x_final"][t], data["x"][t + 1])
@@ -44,8 +56,12 @@ def test_sparse_traces_equal_dense_traces_over_thousands_of_transitions(algorith
         for b, ref in enumerate(dense):
             ref.update(data["x"][t, b], data["a"][t, b], data["r"][t, b], ref.values(x_next[b]), data["a"][t + 1, b],
                        data["greedy"][t, b], data["terminated"][t, b], done[b])
+        if t % 100 == 0:  # reads see the pending updates
+            expected = np.stack([ref.values(x_next[b]) for b, ref in enumerate(dense)])
+            np.testing.assert_allclose(q.values(torch.from_numpy(x_next)).numpy(), expected, rtol=1e-12, atol=1e-12)
+    exact = q.exact_weight()
     for b, ref in enumerate(dense):
-        np.testing.assert_allclose(q.weight[b].numpy(), ref.w, atol=1e-5, rtol=0)
+        np.testing.assert_allclose(exact[b].numpy(), ref.w, rtol=1e-12, atol=1e-12 * np.abs(ref.w).max())
     assert np.abs(dense[0].w + 0.5).max() > 0.1  # the weights really moved
 
 
@@ -61,14 +77,16 @@ def test_a_single_q_lambda_update_by_hand():
                            torch.tensor([True]), no, no)
     assert delta.item() == pytest.approx(-2.1)
     # w[1,0] = 0 + 0.5 * -2.1 = -1.05, w[1,3] = 2 - 1.05 = 0.95.
-    assert q.weight[0, 1, 0].item() == pytest.approx(-1.05) and q.weight[0, 1, 3].item() == pytest.approx(0.95)
+    w = q.exact_weight()
+    assert w[0, 1, 0].item() == pytest.approx(-1.05) and w[0, 1, 3].item() == pytest.approx(0.95)
     # step 2 from s' with a=0, terminal with r = 10: Q(s', 0) = 1, delta = 10 - 1 = 9; the old traces
     # of features 0 and 3 under action 1 are 0.9 * 0.8 = 0.72: w[1,0] = -1.05 + 0.5*9*0.72 = 2.19.
     delta = learner.update(x_next, torch.tensor([0]), torch.tensor([10.0]), torch.zeros(1, 2), torch.tensor([0]),
                            torch.tensor([True]), torch.tensor([True]), torch.tensor([True]))
     assert delta.item() == pytest.approx(9.0)
-    assert q.weight[0, 1, 0].item() == pytest.approx(2.19)
-    assert q.weight[0, 0, 2].item() == pytest.approx(4.5) and q.weight[0, 0, 5].item() == pytest.approx(5.5)
+    w = q.exact_weight()
+    assert w[0, 1, 0].item() == pytest.approx(2.19)
+    assert w[0, 0, 2].item() == pytest.approx(4.5) and w[0, 0, 5].item() == pytest.approx(5.5)
 
 
 def test_a_single_sarsa_update_uses_the_next_action_and_truncation_bootstraps():
@@ -78,7 +96,7 @@ def test_a_single_sarsa_update_uses_the_next_action_and_truncation_bootstraps():
     # truncated (done, not terminated): delta = 0 + 0.5 * Q(s', a'=1) - Q(s, 0) = 0.5 * 1 - 0 = 0.5.
     delta = learner.update(torch.tensor([[0]]), torch.tensor([0]), torch.tensor([0.0]), q.values(torch.tensor([[1]])),
                            torch.tensor([1]), torch.tensor([False]), torch.tensor([False]), torch.tensor([True]))
-    assert delta.item() == pytest.approx(0.5) and q.weight[0, 0, 0].item() == pytest.approx(0.25)
+    assert delta.item() == pytest.approx(0.5) and q.exact_weight()[0, 0, 0].item() == pytest.approx(0.25)
 
 
 @pytest.mark.parametrize("algorithm", ["q_lambda", "sarsa_lambda"])
@@ -98,9 +116,10 @@ def test_a_batch_of_trials_equals_separate_single_trials(algorithm):
             if active[b]:
                 lb.update(*[v[b:b + 1] for v in args], qb.values(torch.from_numpy(x_next[b:b + 1])),
                           *[v[b:b + 1] for v in rest])
+    exact = q.exact_weight()
     for b, (qb, _) in enumerate(singles):
-        assert torch.equal(q.weight[b], qb.weight[0])
-    assert torch.equal(q.weight[2], torch.full_like(q.weight[2], -0.5))
+        assert torch.equal(exact[b], qb.exact_weight()[0])
+    assert torch.equal(exact[2], torch.full_like(exact[2], -0.5))
 
 
 def test_trace_length_counts_the_decays_a_trace_survives():
@@ -114,22 +133,24 @@ def test_trace_length_counts_the_decays_a_trace_survives():
 def test_a_trace_lives_exactly_to_its_threshold_age_on_both_paths():
     """gamma lambda = 0.5, threshold 0.125: a trace adds 1, 0.5, 0.25, 0.125 (age 3 = threshold), then nothing."""
     from pts_torchrl.kernels.traces import trace_capacity, trace_replace, trace_update_decay
-    from pts_torchrl.learners import ReplacingTraces
+    from pts_torchrl.learners.lazy_traces import LazyTraces
 
     steps, n_features = 9, 10
-    traces = ReplacingTraces(1, n_active=1, gamma_lambda=0.5, threshold=0.125)
+    traces = LazyTraces(1, 1, n_features, 1, gamma_lambda=0.5, threshold=0.125)
     weight = torch.zeros(1, 1, n_features, dtype=torch.float64)
     w = np.zeros((1, n_features))
     cap = trace_capacity(1, 1.0, 0.5, 0.125, n_features)
     feat, act, val = np.zeros(cap, np.int32), np.zeros(cap, np.int32), np.zeros(cap)
     pos, count = np.full(n_features, -1, np.int32), 0
-    added = []
+    added, yes = [], torch.tensor([True])
     for k in range(steps):  # feature k at step k: feature 0's trace only ages
-        before = weight[0, 0, 0].item()
-        traces.visit(torch.tensor([[k]]), torch.tensor([[k]]), torch.tensor([True]))
-        traces.add_to(weight, torch.tensor([1.0]))
-        added.append(weight[0, 0, 0].item() - before)
+        before = traces.value(weight, 0, torch.tensor([[0]]), torch.tensor([0])).item()
+        traces.begin(yes)
+        traces.visit([weight], torch.tensor([[k]]), torch.tensor([0]), yes)
+        traces.append(0, torch.tensor([1.0], dtype=torch.float64), yes)
+        traces.end([weight], torch.tensor([False]), yes)
+        added.append(traces.value(weight, 0, torch.tensor([[0]]), torch.tensor([0])).item() - before)
         count = trace_replace(feat, act, val, pos, count, np.array([k]), 0)
         count = trace_update_decay(w, feat, act, val, pos, count, 1.0, 0.5, 0.125)
     assert added == [1.0, 0.5, 0.25, 0.125] + [0.0] * (steps - 4)
-    assert w[0, 0] == weight[0, 0, 0].item() == 1.875 and count == 3  # live after the last decay: ages 1, 2, 3
+    assert w[0, 0] == weight[0, 0, 0].item() == 1.875 and count == 3  # written out once its window closed

@@ -37,11 +37,11 @@ def test_pts_update_order_by_hand():
     pts.phi.weight[:, :, 2] = 7.0  # a terminal potential that must be ignored
     f1 = pts_step(pts, [0, 0], [1, 1], [0, 1], [1, 0], [False, False])
     assert torch.allclose(f1, torch.tensor([-0.45, 0.0], dtype=torch.float64), atol=1e-12)
-    assert pts.phi.weight[:, 1, 0].tolist() == [-0.5, -0.5]
+    assert pts.phi.exact_weight()[:, 1, 0].tolist() == [-0.5, -0.5]
     f2 = pts_step(pts, [0, 1], [1, 0], [2, 2], [0, 1], [True, True])
     assert torch.allclose(f2, torch.tensor([0.5, 0.0], dtype=torch.float64), atol=1e-12)
-    assert torch.allclose(pts.phi.weight[:, 1, 0], torch.tensor([-0.75, -0.725], dtype=torch.float64), atol=1e-12)
-    assert torch.allclose(pts.phi.weight[:, 0, 1], torch.tensor([0.0, -0.5], dtype=torch.float64), atol=1e-12)
+    assert torch.allclose(pts.phi.exact_weight()[:, 1, 0], torch.tensor([-0.75, -0.725], dtype=torch.float64), atol=1e-12)
+    assert torch.allclose(pts.phi.exact_weight()[:, 0, 1], torch.tensor([0.0, -0.5], dtype=torch.float64), atol=1e-12)
 
 
 def test_static_pts_is_the_difference_of_r_pi():
@@ -58,7 +58,7 @@ def test_static_pts_is_the_difference_of_r_pi():
     f = pts.shaping(s, a, s, s_next, a_next, s_next, terminated, terminated)
     expected = GAMMA * (~terminated) * table[s_next[:, 0], a_next] - table[s[:, 0], a]
     assert torch.allclose(f, expected, atol=1e-12) and bool(terminated.any())
-    assert not bool(pts.phi.weight.any())  # the static potential learns nothing
+    assert not bool(pts.phi.exact_weight().any())  # the static potential learns nothing
 
 
 def test_pts_is_the_same_beside_an_mlp_q_head():
@@ -100,7 +100,7 @@ def test_pts_is_the_same_beside_an_mlp_q_head():
         restart = mdp.reset(next_state, terminated)
         first, _ = epsilon_greedy(mlp(onehot(restart)).detach(), torch.rand((trials, 6), generator=draws, dtype=torch.float64), epsilon)
         state, action = restart, torch.where(terminated, first, next_action)
-    assert torch.equal(pts_mlp.phi.weight, pts_linear.phi.weight) and bool(pts_mlp.phi.weight.any())
+    assert torch.equal(pts_mlp.phi.exact_weight(), pts_linear.phi.exact_weight()) and bool(pts_mlp.phi.exact_weight().any())
     assert any(not torch.equal(p, p0) for p, p0 in zip(mlp.parameters(), initial))
 
 
