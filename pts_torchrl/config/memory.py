@@ -1,8 +1,9 @@
 """A memory estimate of an experiment, checked before anything is allocated or written.
 
 Runs are sequential, so the peak is the largest run: its Q table ``[B, A, F]`` (and Phi's, for
-PTS) and the loaded source table, twice (the checkpoint copies them), the trace buffers
-``[B, L, n_active]`` (``L`` decays until ``(gamma lambda)^L`` falls under the threshold), two draw
+PTS) and the loaded source table, twice (the checkpoint copies them), the lazily applied traces (one
+live visit per feature and table, 8 bytes, plus the rings ``[B, L, n_active]`` of visits and the per-step
+prefix sums and cuts, ``L`` the updates until ``(gamma lambda)^L`` falls under the threshold), two draw
 chunks ``[T, B, 2, 6]`` float64 and the ``[B, episodes]`` results; plus, at the end, the
 ``episodes.csv`` rows of every run (about 300 bytes each in Python).
 """
@@ -50,12 +51,15 @@ def estimate_memory(cfg: ExperimentConfig) -> tuple[int, str]:
     transfer = any(m != "base" for m in cfg.transfer.methods)
     pts = any(m.startswith("pts") for m in cfg.transfer.methods)
 
-    def run(task: TaskConfig, learner: LearnerConfig, tables: int) -> int:
-        traces = batch * _trace_steps(learner) * task.features.n_active * 24
+    def run(task: TaskConfig, learner: LearnerConfig, tables: int, structures: int) -> int:
+        steps = _trace_steps(learner)
+        per_feature = _features(task.features, len(task.features.ranges) or 1) * 8
+        traces = batch * structures * (per_feature + steps * (task.features.n_active + 4) * 8)
         return 2 * tables + traces + draws + batch * (task.episodes * 16 + _TRIAL_BYTES)
 
-    peak_source = run(cfg.source, cfg.source.learner, source)
-    peak_target = run(cfg.target, cfg.target.learner, target * (2 if pts else 1) + (source if transfer else 0))
+    peak_source = run(cfg.source, cfg.source.learner, source, 1)
+    peak_target = run(cfg.target, cfg.target.learner, target * (2 if pts else 1) + (source if transfer else 0),
+                      2 if pts else 1)
     rows = batch * (cfg.source.episodes + len(cfg.transfer.source_episodes) * len(cfg.transfer.methods)
                     * cfg.target.episodes) * _ROW_BYTES
     largest = max((source, source_name), (target, target_name), (draws, f"draw chunks [{cfg.engine.chunk_steps}, "

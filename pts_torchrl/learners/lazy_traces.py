@@ -21,7 +21,7 @@ class LazyTraces(nn.Module):
     ``ceil(L / 2)`` steps of the trial's clock) give that pending update in O(1) (:meth:`pending`); a
     visit's update is written into the table once, when the feature is visited again or its window has
     closed. Every float64 operation and its order follow the scalar reference both engines translate
-    (``tests/learners/lazy_reference.py``), so the torch path and the fused path agree bit for bit.
+    (``tests/lazy_reference.py``), so the torch path and the fused path agree bit for bit.
 
     State per trial: the packed visit ``t_f A + a_f`` per *feature* (``-1``: none), rings of ``L + 1``
     steps (prefix sums, cuts) and ``L x n_active`` visit slots; the features of one step must be distinct

@@ -1,6 +1,7 @@
-"""Scalar reference of lazily applied replacing traces, ONE trial (the spec both engines translate bit for bit).
+"""Scalar reference of lazily applied replacing traces, ONE trial: the algorithm both engines translate bit for bit.
 
-Read /work/spec/lazy_traces.md first. Everything here is plain Python floats (IEEE float64), so every
+pts_torchrl/kernels/traces.py (tests/kernels/test_kernel_traces.py) and pts_torchrl/learners/lazy_traces.py
+(tests/learners/test_lazy_traces.py) translate it. Everything here is plain Python floats (IEEE float64), so every
 operation below is one correctly rounded float64 operation; an engine that performs the same operations in the
 same order on float64 gets the same bits.
 
