@@ -32,6 +32,7 @@ from pts_torchrl.kernels._jit import leaf
 from pts_torchrl.kernels.buffers import allocate_traces, as_draws, check_outputs, check_traces
 from pts_torchrl.kernels.mario_game import (
     MarioArrays, MarioLevelArrays, _index_of, _reset, _row, _tick, level_arrays, mario_arrays, source_state,
+    tick_scratch,
 )
 from pts_torchrl.kernels.behaviour import epsilon_greedy, greedy_tie, max_value, pick_in_row
 from pts_torchrl.kernels.step import SHAPING_DYNAMIC, SHAPING_NONE, SHAPING_STATIC, shape_and_update
@@ -123,6 +124,7 @@ def _run_trial(b, lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, epis
     act1 = np.empty(1, np.int64)
     rew1 = np.empty(1, np.float32)
     term1 = np.empty(1, np.bool_)
+    sc = tick_scratch(row.x.shape[1])
     x = np.empty(1, np.int64)
     x_next = np.empty(1, np.int64)
     q_next = np.empty(n_actions)
@@ -144,7 +146,7 @@ def _run_trial(b, lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, epis
     while c < n_rows and ep < max_episodes:
         u = draws[c, b]
         act1[0] = a
-        _tick(lv, row, act1, rew1, term1)
+        _tick(lv, row, act1, rew1, term1, sc)
         r = rew1[0]
         term = term1[0]
         tb += 1

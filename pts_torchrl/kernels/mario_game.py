@@ -18,7 +18,7 @@ from pts_torchrl.envs.mario.abstraction import CELL_PX, N_ENEMY_CELLS, NONE_CELL
 from pts_torchrl.envs.mario.level import LevelTensors
 from pts_torchrl.envs.mario.params import MarioParams
 from pts_torchrl.envs.mario.physics import ACTION_KEYS, FIRE, MarioState
-from pts_torchrl.envs.mario.physics_numba import _constants, _kernel
+from pts_torchrl.envs.mario.physics_numba import N_CLEARS, _constants, tick_into
 from pts_torchrl.kernels._jit import leaf
 
 
@@ -119,7 +119,25 @@ def source_state(index):
     return index - index % N_ENEMY_CELLS + NONE_CELL
 
 
+class TickScratch(NamedTuple):
+    """The tick's per-body scratch (:func:`~pts_torchrl.envs.mario.physics_numba.tick_into`), allocated once per
+    trial."""
+
+    on_ground: np.ndarray  # [n] bool
+    active: np.ndarray
+    alive: np.ndarray
+    burned: np.ndarray
+    used: np.ndarray
+    clears: np.ndarray  # [N_CLEARS] int64
+
+
 @nb.njit(cache=CACHE)
+def tick_scratch(n_bodies):
+    return TickScratch(np.empty(n_bodies, np.bool_), np.empty(n_bodies, np.bool_), np.empty(n_bodies, np.bool_),
+                       np.empty(n_bodies, np.bool_), np.empty(n_bodies, np.bool_), np.empty(N_CLEARS, np.int64))
+
+
+@leaf
 def _index_of(ms, max_fb):
     return state_index(ms.x, ms.y, ms.alive, ms.awake, ms.facing, ms.on_ground, ms.may_jump, ms.can_shoot, ms.mode,
                        max_fb)
@@ -155,10 +173,11 @@ def _reset(row, ini):
     row.cells[0, :] = ini.cells[0, :]
 
 
-@nb.njit(cache=CACHE)
-def _tick(lv, row, act1, rew1, term1):
-    _kernel(lv.kind3, lv.cellmap, lv.solid, lv.collect, lv.cell_value, lv.cell_is_item, lv.item_cell, lv.enemy_h,
-            lv.w, lv.h, lv.n_cells, lv.exit_x, lv.c, lv.ic, lv.keys, act1, row.x, row.y, row.xa, row.ya, row.facing,
-            row.alive, row.awake, row.on_ground, row.mode, row.jump_time, row.invulnerable, row.may_jump,
-            row.can_shoot, row.tick, row.points, row.cells, rew1, term1)
+@leaf
+def _tick(lv, row, act1, rew1, term1, sc):
+    tick_into(lv.kind3, lv.cellmap, lv.solid, lv.collect, lv.cell_value, lv.cell_is_item, lv.item_cell, lv.enemy_h,
+              lv.w, lv.h, lv.n_cells, lv.exit_x, lv.c, lv.ic, lv.keys, act1, row.x, row.y, row.xa, row.ya, row.facing,
+              row.alive, row.awake, row.on_ground, row.mode, row.jump_time, row.invulnerable, row.may_jump,
+              row.can_shoot, row.tick, row.points, row.cells, rew1, term1, sc.on_ground, sc.active, sc.alive,
+              sc.burned, sc.used, sc.clears)
 

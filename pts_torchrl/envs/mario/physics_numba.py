@@ -19,6 +19,7 @@ from pts_torchrl._numba_cache import CACHE
 from pts_torchrl.envs.mario.level import BRICK, ITEM_FLOWER, ITEM_MUSHROOM, QPOWER, TILE, LevelTensors
 from pts_torchrl.envs.mario.params import MarioParams
 from pts_torchrl.envs.mario.physics import ACTION_KEYS, FIRE, LARGE, SMALL, MarioState
+from pts_torchrl.kernels._jit import leaf
 
 _F32_FIELDS = (
     "walk_accel", "run_accel", "inertia", "min_speed", "jump_speed", "gravity", "air_damping", "max_fall_speed",
@@ -52,24 +53,32 @@ def _code(kind3, cellmap, cells, b, w, h, px, py):
     return kind3[flat] + cells[b, cid], cid
 
 
+N_CLEARS = 7
+"""Cells one tick may clear: a bumped block plus Mario's six collection points."""
+
+
 @numba.njit(cache=CACHE)
 def _kernel(kind3, cellmap, solid, collect, cell_value, cell_is_item, item_cell, enemy_h, w, h, n_cells, exit_x,
             c, ic, keys, action, x, y, xa, ya, facing, alive, awake, on_ground, mode, jump_time, invul, may_jump,
             can_shoot, tick, points, cells, reward, terminated):
+    """:func:`tick_into` with its scratch allocated here (one call steps every copy)."""
+    n = x.shape[1]
+    tick_into(kind3, cellmap, solid, collect, cell_value, cell_is_item, item_cell, enemy_h, w, h, n_cells, exit_x,
+              c, ic, keys, action, x, y, xa, ya, facing, alive, awake, on_ground, mode, jump_time, invul, may_jump,
+              can_shoot, tick, points, cells, reward, terminated, np.empty(n, np.bool_), np.empty(n, np.bool_),
+              np.empty(n, np.bool_), np.empty(n, np.bool_), np.empty(n, np.bool_), np.empty(N_CLEARS, np.int64))
+
+
+@leaf
+def tick_into(kind3, cellmap, solid, collect, cell_value, cell_is_item, item_cell, enemy_h, w, h, n_cells, exit_x,
+              c, ic, keys, action, x, y, xa, ya, facing, alive, awake, on_ground, mode, jump_time, invul, may_jump,
+              can_shoot, tick, points, cells, reward, terminated, bog, bact, blive, burned, used, clears):
+    """The tick of every copy, in place; ``bog .. used`` (``[n]`` bool: on ground, active, alive, burned, fireball
+    used) and ``clears`` (``[N_CLEARS]`` int64) are scratch the caller allocates once (allocation-free, NRT-free)."""
     n = x.shape[1]
     f0 = n - ic[3]
     one = np.float32(1.0)
     tile = np.float32(TILE)
-    bvx = np.empty(n, np.float32)
-    bvy = np.empty(n, np.float32)
-    bx = np.empty(n, np.float32)
-    by = np.empty(n, np.float32)
-    bog = np.empty(n, np.bool_)
-    bact = np.empty(n, np.bool_)
-    blive = np.empty(n, np.bool_)
-    burned = np.empty(n, np.bool_)
-    used = np.empty(n, np.bool_)
-    clears = np.empty(7, np.int64)
     death_y = np.float32(h * TILE + TILE)
     for b in range(x.shape[0]):
         a = action[b]
@@ -151,8 +160,6 @@ def _kernel(kind3, cellmap, solid, collect, cell_value, cell_is_item, item_cell,
             bog[i], bact[i] = og, act
             fell = y[b, i] > death_y
             blive[i] = alive[b, i] and not fell and not (i >= f0 and blocked_x)
-            bvx[i] = vx
-            bvy[i] = vy
         mx, my = x[b, 0], y[b, 0]
         m_fell = not blive[0]
         for k in range(f0, n):
