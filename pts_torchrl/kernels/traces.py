@@ -84,16 +84,16 @@ def trial_traces(tr, b):
 
 
 @inlined_leaf
-def pending(tr, k, f, now_k):
-    """Table ``k``'s not yet applied update of ``w[vis_a[f], f]`` from the steps ``< now_k`` (the spec's formula).
+def block_offset(tr):
+    """``now mod Lb``: one division per call of :func:`values`, :func:`visit`, :func:`end` or :func:`materialize`;
+    :func:`pending` derives each visit's ``t_f mod Lb`` from it by subtraction."""
+    return tr.clock[NOW] % ((tr.powers.shape[0] + 1) // 2)
 
-    With ``s = t_f mod Lb``, ``S = t_f - s``, ``base = P(t_f - 1)`` if ``s > 0`` else 0:
-    ``acc = (P(min(end, S + Lb - 1)) - base) / gl^s``, plus ``P(S + 2 Lb - 1) gl^(S + Lb - t_f)`` for a whole
-    middle block and ``P(end) gl^(B - t_f)`` for the last one (``B`` its start).
-    """
-    tf = np.int64(tr.vis_t[f])
-    if tf < 0:
-        return 0.0
+
+@inlined_leaf
+def window(tr, tf, now_k, now, s_now):
+    """``(end, s)`` of a live visit at ``t_f <= now``: ``end = min(now_k - 1, t_f + L - 1, first cut >= t_f)``
+    and ``s = t_f mod Lb``, from ``s_now = now mod Lb`` (``s_now - (now - t_f)`` plus ``Lb`` until ``>= 0``)."""
     n = tr.powers.shape[0]
     mask = tr.cut_time.shape[0] - 1
     lb = (n + 1) // 2
@@ -101,9 +101,22 @@ def pending(tr, k, f, now_k):
     j = tr.cuts_before[tf & mask]
     if j < tr.clock[N_CUTS]:
         end = min(end, tr.cut_time[j & mask])
-    if end < tf:
-        return 0.0
-    s = tf % lb
+    s = s_now - (now - tf)
+    while s < 0:
+        s += lb
+    return end, s
+
+
+@inlined_leaf
+def window_sum(tr, k, tf, end, s):
+    """Table ``k``'s update of a visit at ``t_f`` over steps ``t_f .. end`` (``end >= t_f``, ``s = t_f mod Lb``).
+
+    With ``S = t_f - s``, ``base = P(t_f - 1)`` if ``s > 0`` else 0: ``acc = (P(min(end, S + Lb - 1)) - base)
+    / gl^s``, plus ``P(S + 2 Lb - 1) gl^(S + Lb - t_f)`` for a whole middle block and ``P(end) gl^(B - t_f)``
+    for the last one (``B`` its start).
+    """
+    mask = tr.cut_time.shape[0] - 1
+    lb = (tr.powers.shape[0] + 1) // 2
     start = tf - s
     base = tr.sums[k, (tf - 1) & mask] if s > 0 else 0.0
     acc = (tr.sums[k, min(end, start + lb - 1) & mask] - base) / tr.powers[s]
@@ -115,14 +128,29 @@ def pending(tr, k, f, now_k):
     return acc
 
 
+@inlined_leaf
+def pending(tr, k, f, now_k, now, s_now):
+    """Table ``k``'s not yet applied update of ``w[vis_a[f], f]`` from the steps ``< now_k`` (the spec's formula,
+    :func:`window_sum` over :func:`window`); 0.0 without a live visit or before its first update."""
+    tf = np.int64(tr.vis_t[f])
+    if tf < 0:
+        return 0.0
+    end, s = window(tr, tf, now_k, now, s_now)
+    if end < tf:
+        return 0.0
+    return window_sum(tr, k, tf, end, s)
+
+
 @leaf
 def values(tr, w, k, x, now_k, out):
     """``out[b] = sum_i (w[b, x_i] + pending if b is x_i's live action else w[b, x_i])``, left to right from 0."""
+    now = tr.clock[NOW]
+    s_now = block_offset(tr)
     for b in range(out.shape[0]):
         out[b] = 0.0
     for i in range(x.shape[0]):
         f = x[i]
-        p = pending(tr, k, f, now_k)
+        p = pending(tr, k, f, now_k, now, s_now)
         live_a = tr.vis_a[f] if tr.vis_t[f] >= 0 else -1
         for b in range(out.shape[0]):
             if b == live_a:
@@ -134,17 +162,19 @@ def values(tr, w, k, x, now_k, out):
 @leaf
 def value(tr, w, k, x, a, now_k):
     """``sum_i term(i, a)`` with the terms of :func:`values`."""
+    now = tr.clock[NOW]
+    s_now = block_offset(tr)
     acc = 0.0
     for i in range(x.shape[0]):
         f = x[i]
         if tr.vis_t[f] >= 0 and tr.vis_a[f] == a:
-            acc += w[a, f] + pending(tr, k, f, now_k)
+            acc += w[a, f] + pending(tr, k, f, now_k, now, s_now)
         else:
             acc += w[a, f]
     return acc
 
 
-@leaf
+@inlined_leaf
 def begin(tr):
     """Start step ``now``: ``cuts_before[now] = n_cuts``."""
     now = tr.clock[NOW]
@@ -152,14 +182,19 @@ def begin(tr):
 
 
 @inlined_leaf
-def flush(tr, w, w2, f, now_k):
-    """Apply and retire the live visit of ``f``: ``w[vis_a[f], f] += pending(0)`` (and ``w2 += pending(1)``)."""
-    if tr.vis_t[f] < 0:
+def flush(tr, w, w2, f, now_k, now, s_now):
+    """Apply and retire the live visit of ``f``: ``w[vis_a[f], f] += pending(0)`` (and ``w2 += pending(1)``, on
+    the same window)."""
+    tf = np.int64(tr.vis_t[f])
+    if tf < 0:
         return
     a = tr.vis_a[f]
-    w[a, f] = w[a, f] + pending(tr, 0, f, now_k)
+    end, s = window(tr, tf, now_k, now, s_now)
+    p0 = window_sum(tr, 0, tf, end, s) if end >= tf else 0.0
+    w[a, f] = w[a, f] + p0
     if tr.sums.shape[0] == 2:
-        w2[a, f] = w2[a, f] + pending(tr, 1, f, now_k)
+        p1 = window_sum(tr, 1, tf, end, s) if end >= tf else 0.0
+        w2[a, f] = w2[a, f] + p1
     tr.vis_t[f] = -1
 
 
@@ -168,21 +203,22 @@ def visit(tr, w, w2, x, a):
     """Replacing traces at ``(x, a)`` for step ``now``: per active feature (distinct), flush its old visit,
     then ``(vis_t, vis_a) = (now, a)`` and record it in the step's ring slot."""
     now = tr.clock[NOW]
+    s_now = block_offset(tr)
     slot = now & (tr.cut_time.shape[0] - 1)
     for i in range(x.shape[0]):
         f = x[i]
-        flush(tr, w, w2, f, now)
+        flush(tr, w, w2, f, now, now, s_now)
         tr.vis_t[f] = now
         tr.vis_a[f] = a
         tr.ring[slot, i] = f
 
 
-@leaf
+@inlined_leaf
 def append(tr, k, c):
     """Table ``k``'s coefficient of step ``now``: ``P = c`` at a block start, else ``P(now - 1) + c gl^(now % Lb)``."""
     now = tr.clock[NOW]
     mask = tr.cut_time.shape[0] - 1
-    s = now % ((tr.powers.shape[0] + 1) // 2)
+    s = block_offset(tr)
     if s == 0:
         tr.sums[k, now & mask] = c
     else:
@@ -200,11 +236,12 @@ def end(tr, w, w2, cut):
         tr.clock[N_CUTS] += 1
     e = now - tr.powers.shape[0] + 1
     if e >= 0:
+        s_now = block_offset(tr)
         slot = e & mask
         for i in range(tr.ring.shape[1]):
             f = tr.ring[slot, i]
             if f >= 0 and tr.vis_t[f] == e:
-                flush(tr, w, w2, f, now + 1)
+                flush(tr, w, w2, f, now + 1, now, s_now)
             tr.ring[slot, i] = -1
     tr.clock[NOW] = now + 1
 
@@ -214,15 +251,16 @@ def materialize(tr, w, w2):
     """Add every live visit's pending update to ``w`` (and ``w2``) without changing the trace state: the exact
     weights, written into copies (or the raw tables once nothing more runs)."""
     now = tr.clock[NOW]
+    s_now = block_offset(tr)
     mask = tr.cut_time.shape[0] - 1
     for t in range(max(0, now - tr.powers.shape[0] + 1), now):
         for i in range(tr.ring.shape[1]):
             f = tr.ring[t & mask, i]
             if f >= 0 and tr.vis_t[f] == t:
                 a = tr.vis_a[f]
-                w[a, f] = w[a, f] + pending(tr, 0, f, now)
+                w[a, f] = w[a, f] + pending(tr, 0, f, now, now, s_now)
                 if tr.sums.shape[0] == 2:
-                    w2[a, f] = w2[a, f] + pending(tr, 1, f, now)
+                    w2[a, f] = w2[a, f] + pending(tr, 1, f, now, now, s_now)
 
 
 @nb.njit(cache=CACHE)
