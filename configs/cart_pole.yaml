@@ -32,6 +32,7 @@ source:                        # standard Cart Pole, Q(lambda) + static shaping
     lmbda: 0.95
     initial_value: 0.0
     trace_threshold: 0.001
+    episode_end: standard       # or authors_code (docs/authors_code.md)
   shaping: {kind: cart_pole_angle, scale: 100.0}   # Phi(s) = 100 (pi - |theta|)
   episodes: 100
 
@@ -55,6 +56,7 @@ target:                        # Heavy Cart Pole (pole mass 1.0), Q(lambda)
     lmbda: 0.95
     initial_value: 0.0
     trace_threshold: 0.001
+    episode_end: standard       # or authors_code (docs/authors_code.md)
   shaping: {kind: none, scale: 1.0}
   episodes: 1000
 

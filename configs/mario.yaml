@@ -28,6 +28,7 @@ source:                        # level seed 0, difficulty 0, no enemies; tabular
     lmbda: 0.5
     initial_value: 0.0
     trace_threshold: 0.001
+    episode_end: standard       # or authors_code (docs/authors_code.md)
   shaping: {kind: none, scale: 1.0}
   episodes: 100
 
@@ -48,6 +49,7 @@ target:                        # the same level with enemies
     lmbda: 0.5
     initial_value: 0.0
     trace_threshold: 0.001
+    episode_end: standard       # or authors_code (docs/authors_code.md)
   shaping: {kind: none, scale: 1.0}
   episodes: 1000
 

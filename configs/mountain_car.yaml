@@ -30,6 +30,7 @@ source:                        # Mountain Car 2D, Watkins Q(lambda)
     lmbda: 0.95
     initial_value: -250.0
     trace_threshold: 0.001
+    episode_end: standard       # or authors_code (docs/authors_code.md)
   shaping: {kind: none, scale: 1.0}
   episodes: 100
 
@@ -52,6 +53,7 @@ target:                        # Mountain Car 3D, SARSA(lambda)
     lmbda: 0.95
     initial_value: -250.0
     trace_threshold: 0.001
+    episode_end: standard       # or authors_code (docs/authors_code.md)
   shaping: {kind: none, scale: 1.0}
   episodes: 1000
 

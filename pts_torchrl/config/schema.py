@@ -28,6 +28,7 @@ StartKind = Literal["fixed", "uniform"]
 FeatureKind = Literal["tile_coding", "tabular"]
 OffsetKind = Literal["uniform", "asymmetric"]
 LearnerKind = Literal["q_lambda", "sarsa_lambda"]
+EpisodeEnd = Literal["standard", "authors_code"]
 ShapingKind = Literal["none", "cart_pole_angle"]
 Method = Literal["base", "ppr", "pts", "pts+ppr"]
 MappingName = Literal["mountain_car_3d_to_2d", "identity", "mario_drop_enemies"]
@@ -133,6 +134,12 @@ class LearnerConfig:
         lmbda: trace decay lambda, in [0, 1] (TorchRL's spelling; ``lambda`` is a Python keyword).
         initial_value: initial Q value (weights start at ``initial_value / n_active``).
         trace_threshold: traces below this are dropped.
+        episode_end: ``standard`` (SPEC: a terminal's value is 0, the step cap truncates and bootstraps) or
+            ``authors_code``, the authors' Java code (docs/authors_code.md): every step bootstraps on
+            ``s'``, the cap ends an episode as a failure does, and one more update ``delta = F_end -
+            Q(s_T, a_T)`` runs along the traces left (Cart Pole and Mountain Car as their RL framework,
+            Mario as their Mario code, which also gives ``(s_T, a_T)`` a trace of 1); PTS's Phi is not
+            updated at an end and keeps its traces.
     """
 
     kind: LearnerKind
@@ -142,6 +149,7 @@ class LearnerConfig:
     lmbda: float = _field(lo=0.0, hi=1.0)
     initial_value: float
     trace_threshold: float = _field(1e-3, lo=0.0, hi=1.0)
+    episode_end: EpisodeEnd = "standard"
 
 
 @dataclass(frozen=True, kw_only=True)

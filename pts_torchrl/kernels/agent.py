@@ -15,6 +15,10 @@ Each trial runs the agent-step contract of docs/architecture.md over its rows of
    ``theta += alpha delta e``; cut if ``done`` or (Watkins and not greedy), else decay by ``gamma lambda``.
 6. Metrics: steps and environment return per episode.
 7. If done: clear Phi's traces, ``psi *= decay``, reset to the copy's start, ``a' = behaviour(Q(x0, .), s0, u[1])``.
+
+Under the authors' ending (``LearnerParams.episode_end``, docs/authors_code.md) ``c = 1`` on every step,
+the cap ends an episode as a failure does, step 5 ends with :func:`~pts_torchrl.kernels.step.authors_episode_end`
+and step 7 keeps Phi's traces.
 """
 from __future__ import annotations
 
@@ -28,7 +32,9 @@ from pts_torchrl._numba_cache import CACHE
 from pts_torchrl.kernels._jit import leaf
 from pts_torchrl.kernels.behaviour import SourceParams, behave, linear_values, max_value, r_pi_all
 from pts_torchrl.kernels.physics import env_step
-from pts_torchrl.kernels.step import SHAPING_DYNAMIC, SHAPING_STATE, SHAPING_STATIC, shape_and_update
+from pts_torchrl.kernels.step import (
+    EPISODE_END_STANDARD, SHAPING_DYNAMIC, SHAPING_STATE, SHAPING_STATIC, shape_and_update, shares_phi_traces,
+)
 from pts_torchrl.kernels.tiles import TileParams, tile_features
 from pts_torchrl.kernels.traces import trace_clear
 from pts_torchrl.modules.draw_slots import NEXT, RESET
@@ -48,6 +54,7 @@ class LearnerParams(NamedTuple):
     epsilon: float
     trace_threshold: float
     corrected_selection: bool  # greedy choice on Q + Phi (dynamic or static PTS)
+    episode_end: int  # step.EPISODE_END_*
 
 
 class ShapingParams(NamedTuple):
@@ -104,7 +111,7 @@ def _state_potential(shaping, s):
 
 @nb.njit(cache=CACHE)
 def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, action, t, ret, episodes,
-               theta, tr, phi, ptr, psi, draws, cursor, max_episodes, steps_out, returns_out):
+               theta, tr, phi, ptr, psi, pot0, draws, cursor, max_episodes, steps_out, returns_out):
     n_rows = draws.shape[0]
     c = cursor[b]
     ep = episodes[b]
@@ -113,7 +120,8 @@ def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, acti
     n_actions = theta.shape[1]
     dynamic = shaping.mode == SHAPING_DYNAMIC
     static = shaping.mode == SHAPING_STATIC
-    shared = dynamic and lp.sarsa  # SARSA: e_phi == e at every step, one list serves both
+    shared = shares_phi_traces(shaping.mode, lp.sarsa, lp.episode_end)  # one list serves Q and Phi
+    standard = lp.episode_end == EPISODE_END_STANDARD
     s = state[b].copy()
     s_next = np.empty_like(s)
     x = np.empty(tiles.n_tilings, np.int64)
@@ -143,7 +151,7 @@ def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, acti
         r, term = env_step(envp.env, s_next, a, envp.params)
         tb += 1
         done = term or tb >= envp.cap
-        cont = 0.0 if term else 1.0
+        cont = 0.0 if term and standard else 1.0
         tile_features(tiles, s_next, x_next)
         linear_values(w, x_next, q_next)
         _selection(q_next, pot, s_next, x_next, pw, shaping, lp.corrected_selection, src, w_src, sc, q_sel)
@@ -157,8 +165,8 @@ def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, acti
             r_s[:] = _state_potential(shaping, s)
             r_n[:] = _state_potential(shaping, s_next)
         count, pcount = shape_and_update(w, pw, tmp, feat, act, val, pos, count, pfeat, pact, pval, ppos, pcount, x, a,
-                                         x_next, a_next, r, cont, done, greedy, q_next, r_s, r_n, shaping.mode,
-                                         shaping.beta, lp)
+                                         x_next, a_next, r, cont, done, tb == 1, greedy, q_next, r_s, r_n,
+                                         pot0[b:b + 1], shaping.mode, shaping.beta, lp)
         rb += r
         if done:
             steps_out[b, ep] = tb
@@ -166,7 +174,7 @@ def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, acti
             ep += 1
             tb = 0
             rb = 0.0
-            if dynamic and not shared:
+            if dynamic and not shared and standard:
                 pcount = trace_clear(pfeat, ppos, pcount)
             if use_ppr:
                 ps *= ppr_decay
@@ -193,7 +201,7 @@ def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, acti
 
 @nb.njit(cache=CACHE, parallel=True)
 def run_chunk_kernel(envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, action, t, ret, episodes,
-                     theta, tr, phi, ptr, psi, draws, cursor, max_episodes, steps_out, returns_out):
+                     theta, tr, phi, ptr, psi, pot0, draws, cursor, max_episodes, steps_out, returns_out):
     """Advance every trial over its remaining rows of ``draws`` ``[T, B, 2, 6]`` or until ``max_episodes``.
 
     Numba's parallel regions take no tuples holding arrays, so the tuples are unpacked here and rebuilt
@@ -209,7 +217,7 @@ def run_chunk_kernel(envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, a
         _run_trial(b, EnvParams(e0, e1, e2, e3), TileParams(k0, k1, k2, k3, k4, k5), lp, shaping,
                    SourceParams(s0, TileParams(j0, j1, j2, j3, j4, j5), s2, s3, s4, s5, s6), use_ppr, ppr_decay,
                    state, action, t, ret, episodes, theta, Traces(q0, q1, q2, q3, q4), phi,
-                   Traces(p0, p1, p2, p3, p4), psi, draws, cursor, max_episodes, steps_out, returns_out)
+                   Traces(p0, p1, p2, p3, p4), psi, pot0, draws, cursor, max_episodes, steps_out, returns_out)
 
 
 @nb.njit(cache=CACHE)

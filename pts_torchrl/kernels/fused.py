@@ -36,7 +36,9 @@ from pts_torchrl.kernels.behaviour import SourceParams
 from pts_torchrl.kernels.buffers import allocate_traces, as_draws, check_outputs, check_traces, expect
 from pts_torchrl.kernels.mappings import Mapping, kernel_mapping
 from pts_torchrl.kernels.physics import CART_POLE, EPISODE_CAP, MC2D, MC3D, N_ACTIONS, STATE_DIM, env_params
-from pts_torchrl.kernels.step import SHAPING_DYNAMIC, SHAPING_NONE, SHAPING_STATE, SHAPING_STATIC
+from pts_torchrl.kernels.step import (
+    SHAPING_DYNAMIC, SHAPING_NONE, SHAPING_STATE, SHAPING_STATIC, episode_end_id, shares_phi_traces,
+)
 from pts_torchrl.kernels.tiles import TileParams, make_tiles
 from pts_torchrl.kernels.traces import trace_capacity
 from pts_torchrl.kernels.value_checks import check_state_values
@@ -46,6 +48,7 @@ from pts_torchrl.modules.draw_slots import N_DRAWS
 EnvName = Literal["mc2d", "mc3d", "cart_pole"]
 Algorithm = Literal["q_lambda", "sarsa_lambda"]
 Shaping = Literal["none", "dynamic", "static", "state"]
+EpisodeEnd = Literal["standard", "framework", "mario_code"]
 
 ENV_IDS = {"mc2d": MC2D, "mc3d": MC3D, "cart_pole": CART_POLE}
 _SHAPING_IDS = {"none": SHAPING_NONE, "dynamic": SHAPING_DYNAMIC, "static": SHAPING_STATIC,
@@ -85,6 +88,7 @@ class FusedState:
     phi: np.ndarray  # [B, A, F] (dynamic PTS) or [B, 1, 1]
     phi_traces: Traces  # Phi traces (dynamic PTS with Q(lambda)) or [B, 1]; see ``FusedAgent.own_phi_traces``
     psi: np.ndarray  # [B] float64, PPR reuse probability
+    initial_potential: np.ndarray  # [B] float64, the potential of the episode's first step (authors' ending)
 
 
 @dataclass(frozen=True)
@@ -109,9 +113,12 @@ class FusedAgent:
 
     @property
     def own_phi_traces(self) -> bool:
-        """Whether Phi keeps its own trace list: dynamic PTS with Watkins Q(lambda). With SARSA(lambda), Phi's
-        traces equal Q's at every step (same replacement, decay, drop and clearing), so ``traces`` serves both."""
-        return self.shaping.mode == SHAPING_DYNAMIC and not self.learner.sarsa
+        """Whether Phi keeps its own trace list: dynamic PTS with Watkins Q(lambda) or the authors' ending. With
+        SARSA(lambda) and the standard ending, Phi's traces equal Q's at every step (same replacement, decay, drop
+        and clearing), so ``traces`` serves both."""
+        lp = self.learner
+        return self.shaping.mode == SHAPING_DYNAMIC and not shares_phi_traces(self.shaping.mode, lp.sarsa,
+                                                                              lp.episode_end)
 
     @classmethod
     def create(
@@ -138,12 +145,14 @@ class FusedAgent:
         mapping: Mapping | None = None,
         ppr_decay: float | None = None,
         corrected_selection: bool = False,
+        episode_end: EpisodeEnd = "standard",
     ) -> FusedAgent:
         """``shaping``: "dynamic" PTS, "static" PTS (``Phi = R_pi``) or "state" (``scale (pi - |s_dim|)``).
         PTS and PPR need ``source_weights`` ``[B, A_src, F_src]``, ``source_tiles`` and ``mapping``;
         ``ppr_decay`` enables PPR. ``params``: the env's ``*Params`` (default: its defaults; Heavy Cart Pole
         ``CartPoleParams(pole_mass=1.0)``); ``cap`` defaults to the env's ``EPISODE_CAP`` and ``start`` to
-        ``start_states(env, batch)``."""
+        ``start_states(env, batch)``. ``episode_end``: ``standard`` or the authors' ``framework`` / ``mario_code``
+        (:mod:`pts_torchrl.kernels.step`, docs/authors_code.md)."""
         eid = ENV_IDS[env]
         if tiles.dim != STATE_DIM[eid]:
             raise ValueError(f"{env} has {STATE_DIM[eid]} state dimensions, the tile coder {tiles.dim}")
@@ -162,7 +171,8 @@ class FusedAgent:
             source = SourceParams(np.zeros((batch, 1, 1)), make_tiles(1, 1, [0.0], [1.0]), m.chi_dims,
                                   m.chi_cum, np.zeros(N_ACTIONS[eid], np.int64), m.rho_a[:1], m.rho_cum[:1])
         learner = LearnerParams(algorithm == "sarsa_lambda", float(alpha), float(gamma), float(lmbda),
-                                float(epsilon), float(trace_threshold), bool(corrected_selection))
+                                float(epsilon), float(trace_threshold), bool(corrected_selection),
+                                episode_end_id(episode_end))
         capacity = trace_capacity(tiles.n_tilings, gamma, lmbda, trace_threshold, tiles.n_features)
         return cls(
             EnvParams(eid, int(EPISODE_CAP[eid] if cap is None else cap), env_params(eid, params), start),
@@ -191,6 +201,7 @@ class FusedAgent:
             phi=np.zeros((b, a, f) if dynamic else (b, 1, 1), dtype=dtype),
             phi_traces=allocate_traces(b, self.capacity, f) if self.own_phi_traces else allocate_traces(b, 1, 1),
             psi=np.full(b, psi0),
+            initial_potential=np.zeros(b),
         )
 
     def initial_action(self, st: FusedState, initial_draws: np.ndarray) -> None:
@@ -212,7 +223,8 @@ class FusedAgent:
         check_state_values(st, self.n_actions, draws.shape[0], self.capacity, self.own_phi_traces)
         run_chunk_kernel(self.env, self.tiles, self.learner, self.shaping, self.source, self.ppr_decay is not None,
                          0.0 if self.ppr_decay is None else self.ppr_decay, st.state, st.action, st.t, st.ret,
-                         st.episodes, st.theta, st.traces, st.phi, st.phi_traces, st.psi, draws, st.cursor,
+                         st.episodes, st.theta, st.traces, st.phi, st.phi_traces, st.psi, st.initial_potential,
+                         draws, st.cursor,
                          int(max_episodes), steps_out, returns_out)
         return bool((st.episodes >= max_episodes).all())
 
@@ -223,6 +235,7 @@ class FusedAgent:
             expect(name, getattr(st, name), (b,), np.int64)
         expect("ret", st.ret, (b,), np.float64)
         expect("psi", st.psi, (b,), np.float64)
+        expect("initial_potential", st.initial_potential, (b,), np.float64)
         if st.theta.shape != (b, a, f) or st.theta.dtype not in (np.float32, np.float64) \
                 or not st.theta.flags.c_contiguous:
             raise ValueError(f"theta must be C-contiguous float32/float64 {(b, a, f)}, got {st.theta.dtype} "

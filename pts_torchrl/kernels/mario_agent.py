@@ -10,7 +10,10 @@ The same agent-step contract (docs/architecture.md) as :mod:`pts_torchrl.kernels
 - the source policy is greedy on the source Q table at ``chi_S(s) = mario_source_state(s)``
   (``s - s % 442 + 441``), ``chi_A`` / ``rho_A`` come from the mapping (identity for Mario);
 - episodes end only by the game (win, death, time-out after ``time_limit`` ticks, counted as a death):
-  there is no truncation.
+  there is no truncation;
+- under the authors' ending (``MarioLearnerParams.episode_end``, the Mario code's, docs/authors_code.md)
+  every step bootstraps, Q's traces take :func:`~pts_torchrl.kernels.step.authors_episode_end` and Phi's
+  are kept across episodes.
 
 One numba thread per trial (``prange``); a trial advances over its own rows ``cursor[b]:T`` of the
 draws chunk and stops consuming once it has finished its episodes.
@@ -35,7 +38,10 @@ from pts_torchrl.kernels.mario_game import (
     MarioArrays, MarioLevelArrays, _index_of, _reset, _row, _tick, level_arrays, mario_arrays, source_state,
 )
 from pts_torchrl.kernels.behaviour import epsilon_greedy, greedy_tie, linear_values, max_value, pick_in_row
-from pts_torchrl.kernels.step import SHAPING_DYNAMIC, SHAPING_NONE, SHAPING_STATIC, shape_and_update
+from pts_torchrl.kernels.step import (
+    EPISODE_END_STANDARD, SHAPING_DYNAMIC, SHAPING_NONE, SHAPING_STATIC, shape_and_update,
+    episode_end_id, shares_phi_traces,
+)
 from pts_torchrl.kernels.traces import trace_capacity, trace_clear
 from pts_torchrl.modules.draw_slots import N_DRAWS, NEXT, RESET, U_ACTION, U_EXPLORE, U_REUSE, U_RHO, U_TIE
 
@@ -54,6 +60,7 @@ class MarioLearnerParams(NamedTuple):
     shaping: int  # SHAPING_NONE | SHAPING_DYNAMIC | SHAPING_STATIC
     beta: float  # Phi's step size (dynamic PTS)
     cap: int  # trainer cap (truncation); NO_CAP for Mario's own time limit
+    episode_end: int  # step.EPISODE_END_*
 
 
 class MarioSourceParams(NamedTuple):
@@ -107,7 +114,7 @@ def _selection(q, pot, x, pw, lp, src, w_src, q_src, out):
 
 @nb.njit(cache=CACHE)
 def _run_trial(b, lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, episodes, theta, tr, phi, ptr, psi,
-               draws, cursor, max_episodes, steps_out, returns_out):
+               pot0, draws, cursor, max_episodes, steps_out, returns_out):
     n_rows = draws.shape[0]
     c = cursor[b]
     ep = episodes[b]
@@ -117,7 +124,8 @@ def _run_trial(b, lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, epis
     max_fb = lv.ic[3]
     dynamic = lp.shaping == SHAPING_DYNAMIC
     static = lp.shaping == SHAPING_STATIC
-    shared = dynamic and lp.sarsa  # SARSA: e_phi == e at every step, one list serves both
+    shared = shares_phi_traces(lp.shaping, lp.sarsa, lp.episode_end)  # one list serves Q and Phi
+    standard = lp.episode_end == EPISODE_END_STANDARD
     row = _row(ms, b)
     act1 = np.empty(1, np.int64)
     rew1 = np.empty(1, np.float32)
@@ -151,7 +159,7 @@ def _run_trial(b, lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, epis
         term = term1[0]
         tb += 1
         done = term or tb >= lp.cap
-        cont = 0.0 if term else 1.0
+        cont = 0.0 if term and standard else 1.0
         x_next[0] = _index_of(row, max_fb)
         linear_values(w, x_next, q_next)
         _selection(q_next, pot, x_next, pw, lp, src, w_src, q_src, q_sel)
@@ -162,8 +170,8 @@ def _run_trial(b, lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, epis
         if static:
             r_pi_all(src, w_src, x_next[0], q_src, r_n)
         count, pcount = shape_and_update(w, pw, tmp, feat, act, val, pos, count, pfeat, pact, pval, ppos, pcount, x, a,
-                                         x_next, a_next, r, cont, done, greedy, q_next, r_s, r_n, lp.shaping, lp.beta,
-                                         lp)
+                                         x_next, a_next, r, cont, done, tb == 1, greedy, q_next, r_s, r_n,
+                                         pot0[b:b + 1], lp.shaping, lp.beta, lp)
         rb += r
         if done:
             steps_out[b, ep] = tb
@@ -171,7 +179,7 @@ def _run_trial(b, lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, epis
             ep += 1
             tb = 0
             rb = 0.0
-            if dynamic and not shared:
+            if dynamic and not shared and standard:
                 pcount = trace_clear(pfeat, ppos, pcount)
             if use_ppr:
                 ps *= ppr_decay
@@ -195,7 +203,7 @@ def _run_trial(b, lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, epis
 
 @nb.njit(cache=CACHE, parallel=True)
 def run_chunk_kernel(lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, episodes, theta, tr, phi, ptr, psi,
-                     draws, cursor, max_episodes, steps_out, returns_out):
+                     pot0, draws, cursor, max_episodes, steps_out, returns_out):
     """Advance every trial over its remaining rows of ``draws`` ``[T, B, 2, 6]`` or until ``max_episodes``.
 
     Numba's parallel regions take no tuples holding arrays: they are unpacked here, rebuilt per trial.
@@ -211,8 +219,8 @@ def run_chunk_kernel(lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, e
                    MarioArrays(m0, m1, m2, m3, m4, m5, m6, m7, m8, m9, m10, m11, m12, m13, m14, m15),
                    MarioArrays(i0, i1, i2, i3, i4, i5, i6, i7, i8, i9, i10, i11, i12, i13, i14, i15),
                    lp, MarioSourceParams(s0, s1, s2, s3), use_ppr, ppr_decay, action, t, ret, episodes, theta,
-                   Traces(q0, q1, q2, q3, q4), phi, Traces(p0, p1, p2, p3, p4), psi, draws, cursor, max_episodes,
-                   steps_out, returns_out)
+                   Traces(q0, q1, q2, q3, q4), phi, Traces(p0, p1, p2, p3, p4), psi, pot0, draws, cursor,
+                   max_episodes, steps_out, returns_out)
 
 
 @nb.njit(cache=CACHE)
@@ -247,6 +255,7 @@ class MarioFusedState:
     phi: np.ndarray  # [B, A, F] (dynamic PTS) or [B, 1, 1]
     phi_traces: Traces  # own Phi traces (dynamic PTS with Q(lambda)) or [B, 1]
     psi: np.ndarray  # [B] float64
+    initial_potential: np.ndarray  # [B] float64, the potential of the episode's first step (authors' ending)
 
 
 @dataclass(frozen=True)
@@ -284,7 +293,9 @@ class MarioFusedAgent:
 
     @property
     def own_phi_traces(self) -> bool:
-        return self.learner.shaping == SHAPING_DYNAMIC and not self.learner.sarsa
+        """Dynamic PTS with Q(lambda) or the authors' ending (see ``FusedAgent.own_phi_traces``)."""
+        lp = self.learner
+        return lp.shaping == SHAPING_DYNAMIC and not shares_phi_traces(lp.shaping, lp.sarsa, lp.episode_end)
 
     @classmethod
     def create(cls, level: LevelTensors, params: MarioParams, *, batch: int, algorithm: str, alpha: float,
@@ -292,10 +303,11 @@ class MarioFusedAgent:
                shaping: str = "none", beta: float = 0.0, corrected_selection: bool = False,
                source_weights: np.ndarray | None = None, chi_a: np.ndarray | None = None,
                rho_a: np.ndarray | None = None, rho_prob: np.ndarray | None = None,
-               ppr_decay: float | None = None) -> MarioFusedAgent:
+               ppr_decay: float | None = None, episode_end: str = "standard") -> MarioFusedAgent:
         """``shaping``: "none", "dynamic" PTS or "static" PTS (``Phi = R_pi``); PTS and PPR (``ppr_decay``)
         need ``source_weights`` ``[B, A_src, 7072]``; ``chi_a``, ``rho_a``, ``rho_prob`` default to identity.
-        ``cap`` is an extra trainer cap (truncation); ``None``: the game's time limit ends episodes."""
+        ``cap`` is an extra trainer cap (truncation); ``None``: the game's time limit ends episodes.
+        ``episode_end``: ``standard`` or the authors' ``mario_code`` (docs/authors_code.md)."""
         from pts_torchrl.envs.mario.physics import mario_initial_state
 
         if algorithm not in ("q_lambda", "sarsa_lambda"):
@@ -324,7 +336,7 @@ class MarioFusedAgent:
         learner = MarioLearnerParams(algorithm == "sarsa_lambda", float(alpha), float(gamma), float(lmbda),
                                      float(epsilon), float(trace_threshold), bool(corrected_selection),
                                      _SHAPING_IDS[shaping],
-                                     float(beta), NO_CAP if cap is None else int(cap))
+                                     float(beta), NO_CAP if cap is None else int(cap), episode_end_id(episode_end))
         capacity = trace_capacity(1, gamma, lmbda, trace_threshold, N_STATES)
         initial = mario_arrays(mario_initial_state(level, params, 1))
         return cls(level_arrays(level, params), initial, learner, source, None if ppr_decay is None else float(ppr_decay),
@@ -342,7 +354,7 @@ class MarioFusedAgent:
             traces=allocate_traces(b, self.capacity, f),
             phi=np.zeros((b, a, f) if dynamic else (b, 1, 1), dtype=dtype),
             phi_traces=allocate_traces(b, self.capacity, f) if self.own_phi_traces else allocate_traces(b, 1, 1),
-            psi=np.full(b, float(psi0)))
+            psi=np.full(b, float(psi0)), initial_potential=np.zeros(b))
 
     def initial_action(self, st: MarioFusedState, initial_draws: np.ndarray) -> None:
         """``st.action`` = behaviour at the current states from ``initial_draws`` ``[B, 6]`` float64."""
@@ -363,6 +375,6 @@ class MarioFusedAgent:
             raise ValueError(f"theta must be C-contiguous {(b, N_ACTIONS, N_STATES)}")
         run_chunk_kernel(self.level, st.game, self.initial, self.learner, self.source, self.ppr_decay is not None,
                          0.0 if self.ppr_decay is None else self.ppr_decay, st.action, st.t, st.ret, st.episodes,
-                         st.theta, st.traces, st.phi, st.phi_traces, st.psi, draws, st.cursor, int(max_episodes),
-                         steps_out, returns_out)
+                         st.theta, st.traces, st.phi, st.phi_traces, st.psi, st.initial_potential, draws, st.cursor,
+                         int(max_episodes), steps_out, returns_out)
         return bool((st.episodes >= max_episodes).all())

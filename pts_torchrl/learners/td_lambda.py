@@ -13,6 +13,7 @@ if TYPE_CHECKING:
     from pts_torchrl.modules.linear_q import LinearQ
 
 Algorithm = Literal["q_lambda", "sarsa_lambda"]
+EpisodeEnd = Literal["standard", "framework", "mario_code"]
 
 
 class TDLambda(nn.Module):
@@ -30,6 +31,10 @@ class TDLambda(nn.Module):
 
     A truncated episode bootstraps from ``s'`` (pass ``terminated=False``, ``done=True``).
 
+    ``episode_end`` other than ``standard`` is the authors' Java code (docs/authors_code.md): step 2
+    bootstraps whatever ``terminated`` says, step 4 keeps the traces at ``done`` (Watkins' cut still
+    applies), and the trainer then calls :meth:`end_episodes` for the extra end update.
+
     Example:
         >>> import torch
         >>> from pts_torchrl.modules import LinearQ
@@ -43,8 +48,11 @@ class TDLambda(nn.Module):
     """
 
     def __init__(self, q: LinearQ, algorithm: Algorithm, alpha: float, gamma: float, lmbda: float,
-                 trace_threshold: float = 1e-3) -> None:
+                 trace_threshold: float = 1e-3, episode_end: EpisodeEnd = "standard") -> None:
         super().__init__()
+        if episode_end not in ("standard", "framework", "mario_code"):
+            raise ValueError(f"unknown episode_end {episode_end!r}; use 'standard', 'framework' or 'mario_code'")
+        self.episode_end = episode_end
         if algorithm not in ("q_lambda", "sarsa_lambda"):
             raise ValueError(f"unknown algorithm {algorithm!r}; use 'q_lambda' or 'sarsa_lambda'")
         if alpha <= 0 or not 0 < gamma <= 1 or not 0 <= lmbda <= 1:
@@ -67,18 +75,43 @@ class TDLambda(nn.Module):
         index = self.q.flat_index(features, action)  # checked once: no index reaches another trial
         self.traces.visit(features, index, active)
         q_sa = self.q.value_at(index).to(torch.float64)
-        discount = self.gamma * (~terminated).to(torch.float64)
+        standard = self.episode_end == "standard"
+        discount = self.gamma * (~terminated | (not standard)).to(torch.float64)
+        ending = done if standard else torch.zeros_like(done)
         reward = reward.to(torch.float64)
         next_action_value = next_action_value.to(torch.float64)
         if self.algorithm == "q_lambda":
             delta = q_learning_td_error(q_sa, reward, discount, next_action_value)
-            cut = done | ~next_greedy
+            cut = ending | ~next_greedy
         else:
             delta = sarsa_td_error(q_sa, reward, discount, next_action_value, next_action)
-            cut = done
+            cut = ending
         delta = torch.where(active, delta, torch.zeros_like(delta))
         self.traces.add_to(self.q.weight, self.alpha * delta)
         self.traces.clear(cut | ~active)
+        return delta
+
+    def end_episodes(self, features: torch.Tensor, action: torch.Tensor, shaping: torch.Tensor,
+                     ended: torch.Tensor) -> torch.Tensor:
+        """The authors' extra update at the end of the ``ended`` trials' episodes; returns ``delta_end`` ``[B]``.
+
+        Called after :meth:`update` of the last step with ``(x_T, a_T)`` (``features``, ``action``) and
+        the end's shaping ``F_end`` (``shaping``): ``delta_end = F_end - Q(x_T, a_T)`` (reward 0, no
+        bootstrap; ``QLambdaAgent.endEpisode``), ``theta += alpha delta_end gamma lambda e`` along the
+        traces of the last step, one decay on (the oldest entry, which the framework's decay drops, takes
+        part at ``(gamma lambda)^L``, under ``trace_threshold``); ``mario_code`` also ``theta(x_T, a_T) +=
+        alpha delta_end`` (its trace is 1 there); then ``e <- 0``.
+        """
+        index = self.q.flat_index(features, action)
+        q_end = self.q.value_at(index).to(torch.float64)
+        delta = torch.where(ended, shaping.to(torch.float64) - q_end, torch.zeros_like(q_end))
+        step = self.alpha * delta
+        self.traces.add_to(self.q.weight, step * (self.gamma * self.lmbda))
+        if self.episode_end == "mario_code":
+            index, step = index[ended], step[ended]
+            self.q.weight.view(-1).index_add_(0, index.reshape(-1),
+                                              step[:, None].expand_as(index).reshape(-1).to(self.q.weight.dtype))
+        self.traces.clear(ended)
         return delta
 
 

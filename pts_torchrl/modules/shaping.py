@@ -9,7 +9,8 @@ from tensordict.nn import TensorDictModuleBase
 from torch import nn
 
 from pts_torchrl.learners.semi_gradient import SemiGradientTD
-from pts_torchrl.learners.td_lambda import TDLambda
+from pts_torchrl.learners.td_lambda import EpisodeEnd, TDLambda
+from pts_torchrl.modules.episode_start_potential import EpisodeStartPotential
 from pts_torchrl.modules.linear_q import LinearQ
 from pts_torchrl.modules.mappings import InterTaskMapping
 from pts_torchrl.modules.source_policy import SourcePolicy
@@ -39,11 +40,17 @@ class TransferShaping(TensorDictModuleBase):
         gamma: the discount. static: the fixed potential ``R_pi`` (``phi`` and ``phi_learner`` unused).
         phi_reads: what Phi reads, ``"features"`` (the learner's), ``"observation"`` or ``"encoder"``
             (``encoder.indices(observation)``).
+        episode_end: ``standard``, or the authors' ``framework`` / ``mario_code`` (docs/authors_code.md;
+            needs ``batch_size``): F bootstraps at a terminal too, ``F = gamma Phi_{t+1}(s', a') -
+            Phi_t(s, a)`` with the framework reading ``Phi(s_0, a_0)`` of an episode's first step after
+            Phi's update; Phi is never ended (no terminal mask, traces kept across episodes);
+            :meth:`end_shaping` gives the end's ``F_end`` (:class:`EpisodeStartPotential`).
     """
 
     def __init__(self, source_policy: SourcePolicy, mapping: InterTaskMapping, phi: nn.Module, phi_learner: nn.Module,
                  gamma: float, static: bool = False, *, phi_reads: str = "features",
-                 encoder: nn.Module | None = None) -> None:
+                 encoder: nn.Module | None = None, episode_end: EpisodeEnd = "standard",
+                 batch_size: int | None = None, device: torch.device | str | None = None) -> None:
         super().__init__()
         if source_policy.n_actions != mapping.n_source_actions:
             raise ValueError(f"the source policy has {source_policy.n_actions} actions, the mapping {mapping.n_source_actions}")
@@ -51,6 +58,11 @@ class TransferShaping(TensorDictModuleBase):
             raise ValueError(f"phi_reads must be 'features', 'observation' or 'encoder' (with an encoder), got {phi_reads!r}")
         self.source_policy, self.mapping, self.gamma, self.static = source_policy, mapping, gamma, static
         self.phi, self.learner, self.phi_reads, self.encoder = phi, phi_learner, phi_reads, encoder
+        self.episode_end = episode_end
+        if episode_end != "standard":
+            if batch_size is None:
+                raise ValueError(f"episode_end={episode_end!r} needs batch_size")
+            self.start_potential = EpisodeStartPotential(batch_size, gamma, episode_end, device=device)
         features = [] if phi_reads != "features" or static else ["features", ("next", "features")]
         self.in_keys = [*features, "action", "observation", ("next", "action"), ("next", "observation"),
                         ("next", "terminated"), ("next", "done")]
@@ -84,15 +96,37 @@ class TransferShaping(TensorDictModuleBase):
                 next_features: torch.Tensor | None, next_action: torch.Tensor, next_observation: torch.Tensor,
                 terminated: torch.Tensor, done: torch.Tensor, active: torch.Tensor | None = None) -> torch.Tensor:
         """The shaping reward F ``[B]`` of one transition; updates Phi (dynamic PTS)."""
-        discount = self.gamma * (~terminated).to(torch.float64)
+        standard = self.episode_end == "standard"
+        discount = self.gamma * (~terminated | (not standard)).to(torch.float64)
+        if active is None:
+            active = torch.ones_like(done)
         if self.static:
-            return discount * self.secondary_reward(next_observation, next_action) - self.secondary_reward(observation, action)
+            potential = self.secondary_reward(observation, action)
+            if not standard:
+                self.start_potential.record(potential, active)
+            return discount * self.secondary_reward(next_observation, next_action) - potential
         features = self.phi_features(features, observation)
         next_features = self.phi_features(next_features, next_observation)
         phi_sa = self.phi.value(features, action).to(torch.float64)
+        if not standard:  # Phi is never ended: no terminal, no cut
+            terminated = done = torch.zeros_like(done)
         self.learner.update(features, action, -self.secondary_reward(observation, action), self.phi.values(next_features),
                             next_action, torch.ones_like(done), terminated, done, active)
+        if self.episode_end == "framework":
+            phi_sa = torch.where(self.start_potential.unset, self.phi.value(features, action).to(torch.float64), phi_sa)
+        if not standard:
+            self.start_potential.record(phi_sa, active)
         return discount * self.phi.value(next_features, next_action).to(torch.float64) - phi_sa
+
+    def end_shaping(self, features: torch.Tensor | None, action: torch.Tensor, observation: torch.Tensor,
+                    ended: torch.Tensor) -> torch.Tensor:
+        """``F_end`` ``[B]`` of the authors' episode end at ``(s_T, a_T)``: ``gamma Phi_0 - Phi(s_T, a_T)``
+        (framework) or ``-Phi(s_T, a_T)`` (Mario code), ``Phi = R_pi`` when static; 0 where not ``ended``."""
+        if self.static:
+            potential = self.secondary_reward(observation, action)
+        else:
+            potential = self.phi.value(self.phi_features(features, observation), action)
+        return self.start_potential.end_shaping(potential, ended)
 
     def shaping_reward(self, transition: Transition) -> torch.Tensor:
         """F ``[B]`` of a :class:`Transition` (the online loop's entry point)."""
@@ -135,13 +169,14 @@ class PolicyTransferShaping(TransferShaping):
     def __init__(self, source_policy: SourcePolicy, mapping: InterTaskMapping, batch_size: int, n_features: int,
                  n_active: int, beta: float, gamma: float, lmbda: float, trace_threshold: float = 1e-3,
                  static: bool = False, *, encoder: nn.Module | None = None, dtype: torch.dtype = torch.float32,
-                 device: torch.device | str | None = None) -> None:
+                 device: torch.device | str | None = None, episode_end: EpisodeEnd = "standard") -> None:
         if encoder is not None and encoder.n_features != n_features:
             raise ValueError(f"the encoder has {encoder.n_features} features, Phi was given n_features={n_features}")
         phi = LinearQ(batch_size, mapping.n_target_actions, n_features, n_active, 0.0, dtype=dtype, device=device)
         learner = TDLambda(phi, "sarsa_lambda", alpha=beta, gamma=gamma, lmbda=lmbda, trace_threshold=trace_threshold)
         super().__init__(source_policy, mapping, phi, learner, gamma, static,
-                         phi_reads="features" if encoder is None else "encoder", encoder=encoder)
+                         phi_reads="features" if encoder is None else "encoder", encoder=encoder,
+                         episode_end=episode_end, batch_size=batch_size, device=device)
 
 
 class ModulePotential(nn.Module):
@@ -187,7 +222,9 @@ class StatePotentialShaping(TensorDictModuleBase):
     """Static potential-based shaping ``F = gamma Phi(s') - Phi(s)`` (Ng, Harada & Russell 1999).
 
     ``Phi(s') = 0`` at a terminal ``s'``. With :func:`cart_pole_angle_potential` this is the Cart Pole
-    source's shaping ``Phi(s) = 100 (pi - |theta|)`` (Brys et al. 2015 section 4.2).
+    source's shaping ``Phi(s) = 100 (pi - |theta|)`` (Brys et al. 2015 section 4.2). Under the authors'
+    ``episode_end`` (needs ``batch_size``) a terminal ``s'`` keeps its potential and :meth:`end_shaping`
+    gives ``F_end`` (:class:`EpisodeStartPotential`).
 
     Example:
         >>> import torch
@@ -197,19 +234,35 @@ class StatePotentialShaping(TensorDictModuleBase):
         -10.0
     """
 
-    def __init__(self, potential, gamma: float) -> None:
+    def __init__(self, potential, gamma: float, *, episode_end: EpisodeEnd = "standard", batch_size: int | None = None,
+                 device: torch.device | str | None = None) -> None:
         super().__init__()
-        self.potential, self.gamma = potential, gamma
+        self.potential, self.gamma, self.episode_end = potential, gamma, episode_end
+        if episode_end != "standard":
+            if batch_size is None:
+                raise ValueError(f"episode_end={episode_end!r} needs batch_size")
+            self.start_potential = EpisodeStartPotential(batch_size, gamma, episode_end, device=device)
         self.in_keys = ["observation", ("next", "observation"), ("next", "terminated")]
         self.out_keys = [("next", "shaping")]
 
-    def shaping(self, observation: torch.Tensor, next_observation: torch.Tensor, terminated: torch.Tensor) -> torch.Tensor:
-        discount = self.gamma * (~terminated).to(torch.float64)
-        return discount * self.potential(next_observation) - self.potential(observation)
+    def shaping(self, observation: torch.Tensor, next_observation: torch.Tensor, terminated: torch.Tensor,
+                active: torch.Tensor | None = None) -> torch.Tensor:
+        standard = self.episode_end == "standard"
+        discount = self.gamma * (~terminated | (not standard)).to(torch.float64)
+        potential = self.potential(observation)
+        if not standard:
+            self.start_potential.record(potential, torch.ones_like(terminated) if active is None else active)
+        return discount * self.potential(next_observation) - potential
 
     def shaping_reward(self, transition: Transition) -> torch.Tensor:
         """F ``[B]`` of a :class:`Transition` (the online loop's entry point)."""
-        return self.shaping(transition.observation, transition.next_observation, transition.terminated)
+        return self.shaping(transition.observation, transition.next_observation, transition.terminated,
+                            transition.active)
+
+    def end_shaping(self, features: torch.Tensor | None, action: torch.Tensor, observation: torch.Tensor,
+                    ended: torch.Tensor) -> torch.Tensor:
+        """``F_end`` ``[B]`` of the authors' episode end at ``s_T``: ``gamma Phi(s_0) - Phi(s_T)`` (framework)."""
+        return self.start_potential.end_shaping(self.potential(observation), ended)
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         observation, next_observation, terminated = (tensordict.get(key) for key in self.in_keys)

@@ -29,6 +29,10 @@ from pts_torchrl.config.schema import EnvConfig, FeaturesConfig, LearnerConfig, 
 if TYPE_CHECKING:
     from pts_torchrl.trainers.runs import RunSetup
 
+EpisodeEndSemantics = Literal["standard", "framework", "mario_code"]
+"""The learner's ``episode_end`` resolved per domain: ``authors_code`` is the authors' RL framework on
+Cart Pole and Mountain Car and their Mario code on Mario (docs/authors_code.md)."""
+
 Shaping = Literal["none", "state", "dynamic", "static"]
 """``state``: the static potential ``scale (pi - |theta|)`` (Cart Pole source); ``dynamic`` PTS learns Phi
 on ``-R_pi``; ``static`` PTS uses ``Phi = R_pi`` (Brys et al. 2015, Eq. 2)."""
@@ -41,6 +45,7 @@ class AgentSpec:
     Attributes:
         env, features: the task's environment and state features.
         learner: Q(lambda) / SARSA(lambda), with the method's initial-value override applied.
+        episode_end: the learner's ``episode_end`` resolved for the env (see :data:`EpisodeEndSemantics`).
         shaping: the reward shaping (see :data:`Shaping`); ``potential_scale`` of ``state``, ``beta``
             (Phi's step size per active feature) of ``dynamic``.
         corrected_selection: act greedily on ``Q + Phi`` (``Q + R_pi`` with static PTS); PTS only.
@@ -54,6 +59,7 @@ class AgentSpec:
     env: EnvConfig
     features: FeaturesConfig
     learner: LearnerConfig
+    episode_end: EpisodeEndSemantics
     shaping: Shaping
     potential_scale: float
     beta: float
@@ -77,6 +83,13 @@ class AgentSpec:
         return self.shaping in ("dynamic", "static") or self.ppr is not None
 
 
+def episode_end_semantics(learner: LearnerConfig, env: EnvConfig) -> EpisodeEndSemantics:
+    """``standard``, or the authors' code of the env's domain: ``mario_code`` on Mario, else ``framework``."""
+    if learner.episode_end == "standard":
+        return "standard"
+    return "mario_code" if env.name == "mario" else "framework"
+
+
 def describe(setup: RunSetup) -> AgentSpec:
     """The agent of ``setup``: its phase's task and learner, the method's transfer options, the engine's settings."""
     cfg, task, method = setup.cfg, setup.task, setup.spec.method
@@ -90,7 +103,8 @@ def describe(setup: RunSetup) -> AgentSpec:
     if transfer and setup.source_weights is None:
         raise ValueError(f"method {method!r} needs the source policy's weights (RunSetup.source_weights)")
     return AgentSpec(
-        env=task.env, features=task.features, learner=setup.learner, shaping=shaping,
+        env=task.env, features=task.features, learner=setup.learner,
+        episode_end=episode_end_semantics(setup.learner, task.env), shaping=shaping,
         potential_scale=task.shaping.scale, beta=cfg.transfer.pts.beta,
         corrected_selection=pts and cfg.transfer.pts.corrected_selection, ppr=cfg.transfer.ppr if ppr else None,
         mapping=cfg.transfer.mapping if transfer else None, source_features=cfg.source.features if transfer else None,

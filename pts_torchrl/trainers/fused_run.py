@@ -96,7 +96,7 @@ class ChunkedFusedRun:
 def kernel_options(agent: AgentSpec) -> dict:
     """The shaping, PTS and PPR arguments both fused agents' ``create`` take, from the agent description."""
     return dict(shaping=agent.shaping, beta=agent.beta, corrected_selection=agent.corrected_selection,
-                ppr_decay=None if agent.ppr is None else agent.ppr.decay)
+                ppr_decay=None if agent.ppr is None else agent.ppr.decay, episode_end=agent.episode_end)
 
 
 class FusedRun(ChunkedFusedRun):

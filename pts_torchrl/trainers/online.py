@@ -44,6 +44,10 @@ class OnlineTrainer(nn.Module):
         first_trial: the index of the batch's first trial (each trial draws from its own stream).
         corrected_selection: act on ``Q + Phi`` instead of Q (needs PTS shaping).
 
+    With a learner whose ``episode_end`` is the authors' (``framework`` / ``mario_code``), an ended
+    episode takes one more update before its reset: ``learner.end_episodes`` at ``(x_T, a_T)`` with the
+    shaping's ``end_shaping`` as ``F_end`` (0 without shaping; docs/authors_code.md).
+
     Everything runs on the device of the task's features; the modules must live there too. Steps run
     without autograd (a neural learner enables it for its own update).
     """
@@ -58,6 +62,7 @@ class OnlineTrainer(nn.Module):
             raise ValueError("corrected_selection needs PTS shaping (a module with a Phi head)")
         self.task, self.q, self.learner, self.behaviour, self.shaping = task, q, learner, behaviour, shaping
         self.episodes, self.corrected_selection = episodes, corrected_selection
+        self.authors_ending = getattr(learner, "episode_end", "standard") != "standard"
         self.state = task.initial()
         self.features = task.features(self.state)
         batch, device = self.features.shape[0], self.features.device
@@ -113,9 +118,19 @@ class OnlineTrainer(nn.Module):
         self.episode_return += torch.where(active, reward.to(torch.float64), 0.0)
         self.agent_steps += int(active.sum())
         if bool(done.any()):
+            if self.authors_ending:
+                self._authors_episode_end(done & active, next_features, next_action, next_observation)
             next_state, next_features, next_action = self._end_episodes(done, active, next_state, next_features,
                                                                         next_action, draws[:, RESET])
         self.state, self.features, self.action = next_state, next_features, next_action
+
+    def _authors_episode_end(self, ended, features, action, observation):
+        """The authors' extra update of the ``ended`` episodes at ``(s_T, a_T)``, before their reset."""
+        if self.shaping is None:
+            f_end = torch.zeros(ended.shape, dtype=torch.float64, device=ended.device)
+        else:
+            f_end = self.shaping.end_shaping(features, action, observation, ended)
+        self.learner.end_episodes(features, action, f_end, ended)
 
     def _end_episodes(self, done, active, next_state, next_features, next_action, draws):
         ended = done & active

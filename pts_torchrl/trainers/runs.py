@@ -67,10 +67,11 @@ class TorchRun:
         q = LinearQ(batch, task.n_actions, encoder.n_features, n_active, learner_cfg.initial_value, dtype=dtype,
                     device=device)
         learner = TDLambda(q, learner_cfg.kind, learner_cfg.alpha, learner_cfg.gamma, learner_cfg.lmbda,
-                           learner_cfg.trace_threshold)
+                           learner_cfg.trace_threshold, agent.episode_end)
         behaviour, shaping = EpsilonGreedy(learner_cfg.epsilon, device=device), None
         if agent.shaping == "state":
-            shaping = StatePotentialShaping(cart_pole_angle_potential(agent.potential_scale), learner_cfg.gamma)
+            shaping = StatePotentialShaping(cart_pole_angle_potential(agent.potential_scale), learner_cfg.gamma,
+                                            episode_end=agent.episode_end, batch_size=batch, device=device)
         if agent.uses_source:
             source = make_source_policy(agent.source_features, agent.source_weights.to(device))
             mapping = make_mapping(agent.mapping, task.n_actions, device)
@@ -80,7 +81,8 @@ class TorchRun:
         if agent.shaping in ("dynamic", "static"):
             shaping = PolicyTransferShaping(source, mapping, batch, encoder.n_features, n_active, agent.beta,
                                             learner_cfg.gamma, learner_cfg.lmbda, learner_cfg.trace_threshold,
-                                            agent.shaping == "static", dtype=dtype, device=device)
+                                            agent.shaping == "static", dtype=dtype, device=device,
+                                            episode_end=agent.episode_end)
         self.trainer = OnlineTrainer(task, q, learner, behaviour, shaping, episodes=agent.episodes, seed=agent.seed,
                                      first_trial=agent.first_trial, chunk_steps=agent.chunk_steps,
                                      corrected_selection=agent.corrected_selection)

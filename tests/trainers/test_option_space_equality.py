@@ -1,7 +1,7 @@
 """Both engines are one agent over the whole option space: identical episodes and final Q and Phi, float64.
 
-Every family x phase/method x learner x {dynamic, static} PTS x {Q, Q + Phi} selection, with the PPR and
-initial-value overrides, at tiny sizes; the source policies are random tables rounded to one decimal,
+Every family x phase/method x learner x {dynamic, static} PTS x {Q, Q + Phi} selection x episode end
+(``standard``, ``authors_code``), with the PPR and initial-value overrides, at tiny sizes; the source policies are random tables rounded to one decimal,
 so greedy ties (and their tie-breaking draws) are frequent.
 """
 from __future__ import annotations
@@ -32,8 +32,9 @@ OPTIONS = [("base", False, False), ("ppr", False, False)] + [
     for corrected in (False, True)]
 
 
-def config(family: str, backend: str, kind: str, static: bool, corrected: bool):
+def config(family: str, backend: str, kind: str, static: bool, corrected: bool, episode_end: str = "standard"):
     return load_config(f"configs/{family}", "quick", [
+        f"source.learner.episode_end={episode_end}", f"target.learner.episode_end={episode_end}",
         "trials=2", "engine.dtype=float64", "engine.chunk_steps=40", f"engine.backend={backend}",
         f"target.learner.kind={kind}", "transfer.ppr.psi=0.8", "transfer.ppr.decay=0.6",
         f"transfer.pts.static={str(static).lower()}", f"transfer.pts.corrected_selection={str(corrected).lower()}",
@@ -64,7 +65,8 @@ def source_weights(cfg, seed: int) -> torch.Tensor:
 
 @pytest.mark.parametrize("family", sorted(TINY))
 @pytest.mark.parametrize("kind", ["q_lambda", "sarsa_lambda"])
-def test_every_option_gives_identical_episodes_and_weights_on_both_engines(family, kind):
+@pytest.mark.parametrize("episode_end", ["standard", "authors_code"])
+def test_every_option_gives_identical_episodes_and_weights_on_both_engines(family, kind, episode_end):
     torch.set_num_threads(1)
     source = source_weights(config(family, "torch", kind, False, False), 5)
     cases = [("source", "base", False, False)] + [("target", *option) for option in OPTIONS]
@@ -72,7 +74,7 @@ def test_every_option_gives_identical_episodes_and_weights_on_both_engines(famil
     for (phase, method, static, corrected), seed in zip(cases, itertools.count(11)):
         results = {}
         for backend in ("torch", "fused"):
-            cfg = config(family, backend, kind, static, corrected)
+            cfg = config(family, backend, kind, static, corrected, episode_end)
             task, learner = (cfg.source, cfg.source.learner) if phase == "source" else \
                 (cfg.target, cfg.target_learner(method))
             spec = RunSpec(phase, 4, method, seed, 3)
@@ -86,6 +88,6 @@ def test_every_option_gives_identical_episodes_and_weights_on_both_engines(famil
         expect_phi = method in ("pts", "pts+ppr") and not static
         if not same or (phi_t is not None) != expect_phi:
             differ.append((phase, method, f"static={static}", f"corrected={corrected}"))
-    assert not differ, f"{family} {kind}: the engines differ for {differ}"
+    assert not differ, f"{family} {kind} {episode_end}: the engines differ for {differ}"
     if family != "mountain_car.yaml":  # Mountain Car needs thousands of steps to the goal: every episode is capped
         assert len(lengths) > 3  # episodes end at different steps (not all at the cap)
