@@ -10,7 +10,10 @@ The same agent-step contract (docs/architecture.md) as :mod:`pts_torchrl.kernels
 - the source policy is greedy on the source Q table at ``chi_S(s) = mario_source_state(s)``
   (``s - s % 442 + 441``), ``chi_A`` / ``rho_A`` come from the mapping (identity for Mario);
 - episodes end only by the game (win, death, time-out after ``time_limit`` ticks, counted as a death):
-  there is no truncation.
+  there is no truncation;
+- under the authors' ending (``MarioLearnerParams.episode_end``, the Mario code's, docs/authors_code.md)
+  every step bootstraps, Q's traces take :func:`~pts_torchrl.kernels.step.authors_episode_end` and Phi's
+  run on across episodes.
 
 One numba thread per trial (``prange``); a trial advances over its own rows ``cursor[b]:T`` of the
 draws chunk and stops consuming once it has finished its episodes.
@@ -29,12 +32,15 @@ from pts_torchrl.envs.mario.level import LevelTensors
 from pts_torchrl.envs.mario.params import MarioParams
 from pts_torchrl.envs.mario.physics import N_ACTIONS
 from pts_torchrl.kernels._jit import leaf
-from pts_torchrl.kernels.buffers import allocate_traces, as_draws, check_outputs, check_traces
+from pts_torchrl.kernels.buffers import allocate_traces, as_draws, check_outputs, check_traces, expect
 from pts_torchrl.kernels.mario_game import (
     MarioArrays, MarioLevelArrays, _index_of, _reset, _row, _tick, level_arrays, mario_arrays, source_state,
 )
 from pts_torchrl.kernels.behaviour import epsilon_greedy, greedy_tie, max_value, pick_in_row
-from pts_torchrl.kernels.step import SHAPING_DYNAMIC, SHAPING_NONE, SHAPING_STATIC, shape_and_update
+from pts_torchrl.kernels.step import (
+    EPISODE_END_STANDARD, SHAPING_DYNAMIC, SHAPING_NONE, SHAPING_STATIC, episode_end_id, shape_and_update,
+    shares_phi_traces,
+)
 from pts_torchrl.kernels.traces import NOW, LazyTraces, materialize_kernel, trial_traces, values
 from pts_torchrl.modules.draw_slots import N_DRAWS, NEXT, RESET, U_ACTION, U_EXPLORE, U_REUSE, U_RHO, U_TIE
 
@@ -53,6 +59,7 @@ class MarioLearnerParams(NamedTuple):
     shaping: int  # SHAPING_NONE | SHAPING_DYNAMIC | SHAPING_STATIC
     beta: float  # Phi's step size (dynamic PTS)
     cap: int  # trainer cap (truncation); NO_CAP for Mario's own time limit
+    episode_end: int  # step.EPISODE_END_*
 
 
 class MarioSourceParams(NamedTuple):
@@ -92,12 +99,12 @@ def behave(q_sel, index, u, epsilon, use_ppr, psi, src, w_src, q_src):
 @leaf
 def _selection(q, pot, x, pw, tr, ptr, lp, src, w_src, q_src, out):
     """Values the greedy choice uses: ``q``, or ``q + Phi(x, .)`` when corrected (dynamic or static PTS); a
-    dynamic Phi is read through its traces (``tr``'s table 1 with SARSA(lambda), else ``ptr``)."""
+    dynamic Phi is read through its traces (``tr``'s table 1 when shared, :func:`shares_phi_traces`, else ``ptr``)."""
     if not lp.corrected_selection or lp.shaping == SHAPING_NONE:
         for a in range(q.shape[0]):
             out[a] = q[a]
         return
-    if lp.shaping == SHAPING_DYNAMIC and lp.sarsa:
+    if shares_phi_traces(lp.shaping, lp.sarsa, lp.episode_end):
         values(tr, pw, 1, x, tr.clock[NOW], pot)
     elif lp.shaping == SHAPING_DYNAMIC:
         values(ptr, pw, 0, x, ptr.clock[NOW], pot)
@@ -109,7 +116,7 @@ def _selection(q, pot, x, pw, tr, ptr, lp, src, w_src, q_src, out):
 
 @nb.njit(cache=CACHE)
 def _run_trial(b, lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, episodes, theta, tr, phi, ptr, psi,
-               draws, cursor, max_episodes, steps_out, returns_out):
+               pot0, draws, cursor, max_episodes, steps_out, returns_out):
     n_rows = draws.shape[0]
     c = cursor[b]
     ep = episodes[b]
@@ -119,6 +126,7 @@ def _run_trial(b, lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, epis
     max_fb = lv.ic[3]
     dynamic = lp.shaping == SHAPING_DYNAMIC
     static = lp.shaping == SHAPING_STATIC
+    standard = lp.episode_end == EPISODE_END_STANDARD
     row = _row(ms, b)
     act1 = np.empty(1, np.int64)
     rew1 = np.empty(1, np.float32)
@@ -149,7 +157,7 @@ def _run_trial(b, lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, epis
         term = term1[0]
         tb += 1
         done = term or tb >= lp.cap
-        cont = 0.0 if term else 1.0
+        cont = 0.0 if term and standard else 1.0
         x_next[0] = _index_of(row, max_fb)
         values(trb, w, 0, x_next, trb.clock[NOW], q_next)
         _selection(q_next, pot, x_next, pw, trb, ptrb, lp, src, w_src, q_src, q_sel)
@@ -159,8 +167,8 @@ def _run_trial(b, lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, epis
             r_pi_all(src, w_src, x[0], q_src, r_s)
         if static:
             r_pi_all(src, w_src, x_next[0], q_src, r_n)
-        shape_and_update(w, pw, trb, ptrb, x, a, x_next, a_next, r, cont, done, greedy, q_next, r_s, r_n, lp.shaping,
-                         lp.beta, lp)
+        shape_and_update(w, pw, trb, ptrb, x, a, x_next, a_next, r, cont, done, tb == 1, greedy, q_next, r_s, r_n,
+                         pot0[b:b + 1], lp.shaping, lp.beta, lp)
         rb += r
         if done:
             steps_out[b, ep] = tb
@@ -188,7 +196,7 @@ def _run_trial(b, lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, epis
 
 @nb.njit(cache=CACHE, parallel=True)
 def run_chunk_kernel(lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, episodes, theta, tr, phi, ptr, psi,
-                     draws, cursor, max_episodes, steps_out, returns_out):
+                     pot0, draws, cursor, max_episodes, steps_out, returns_out):
     """Advance every trial over its remaining rows of ``draws`` ``[T, B, 2, 6]`` or until ``max_episodes``.
 
     Numba's parallel regions take no tuples holding arrays: they are unpacked here, rebuilt per trial.
@@ -204,8 +212,8 @@ def run_chunk_kernel(lv, ms, ini, lp, src, use_ppr, ppr_decay, action, t, ret, e
                    MarioArrays(m0, m1, m2, m3, m4, m5, m6, m7, m8, m9, m10, m11, m12, m13, m14, m15),
                    MarioArrays(i0, i1, i2, i3, i4, i5, i6, i7, i8, i9, i10, i11, i12, i13, i14, i15),
                    lp, MarioSourceParams(s0, s1, s2, s3), use_ppr, ppr_decay, action, t, ret, episodes, theta,
-                   LazyTraces(q0, q1, q2, q3, q4, q5, q6, q7), phi, LazyTraces(p0, p1, p2, p3, p4, p5, p6, p7), psi, draws, cursor, max_episodes,
-                   steps_out, returns_out)
+                   LazyTraces(q0, q1, q2, q3, q4, q5, q6, q7), phi, LazyTraces(p0, p1, p2, p3, p4, p5, p6, p7), psi,
+                   pot0, draws, cursor, max_episodes, steps_out, returns_out)
 
 
 @nb.njit(cache=CACHE)
@@ -243,6 +251,7 @@ class MarioFusedState:
     phi: np.ndarray  # [B, A, F] (dynamic PTS) or [B, 1, 1]
     phi_traces: LazyTraces  # own Phi traces (dynamic PTS with Q(lambda)) or a [B, 1]-feature stand-in
     psi: np.ndarray  # [B] float64
+    initial_potential: np.ndarray  # [B] float64, the potential of the episode's first step (authors' ending)
 
 
 @dataclass(frozen=True)
@@ -278,12 +287,21 @@ class MarioFusedAgent:
     n_features = N_STATES
 
     @property
-    def own_phi_traces(self) -> bool:
-        return self.learner.shaping == SHAPING_DYNAMIC and not self.learner.sarsa
+    def shared_traces(self) -> bool:
+        """SARSA(lambda) + dynamic PTS with the standard ending: ``traces`` has two tables, Q's and Phi's."""
+        lp = self.learner
+        return shares_phi_traces(lp.shaping, lp.sarsa, lp.episode_end)
 
     @property
-    def shared_traces(self) -> bool:
-        return self.learner.shaping == SHAPING_DYNAMIC and self.learner.sarsa
+    def own_phi_traces(self) -> bool:
+        """Dynamic PTS whose Phi keeps its own traces (see ``FusedAgent.own_phi_traces``)."""
+        return self.learner.shaping == SHAPING_DYNAMIC and not self.shared_traces
+
+    @property
+    def clock_steps_per_row(self) -> int:
+        """The steps of Q's trace clock one row of draws can take: 2 under the authors' ending (an episode's
+        last step and its end update), else 1."""
+        return 1 if self.learner.episode_end == EPISODE_END_STANDARD else 2
 
     def _traces_layout(self) -> tuple[tuple, tuple]:
         """:func:`allocate_traces`'s arguments for ``traces`` and ``phi_traces``."""
@@ -299,10 +317,11 @@ class MarioFusedAgent:
                shaping: str = "none", beta: float = 0.0, corrected_selection: bool = False,
                source_weights: np.ndarray | None = None, chi_a: np.ndarray | None = None,
                rho_a: np.ndarray | None = None, rho_prob: np.ndarray | None = None,
-               ppr_decay: float | None = None) -> MarioFusedAgent:
+               ppr_decay: float | None = None, episode_end: str = "standard") -> MarioFusedAgent:
         """``shaping``: "none", "dynamic" PTS or "static" PTS (``Phi = R_pi``); PTS and PPR (``ppr_decay``)
         need ``source_weights`` ``[B, A_src, 7072]``; ``chi_a``, ``rho_a``, ``rho_prob`` default to identity.
-        ``cap`` is an extra trainer cap (truncation); ``None``: the game's time limit ends episodes."""
+        ``cap`` is an extra trainer cap (truncation); ``None``: the game's time limit ends episodes.
+        ``episode_end``: ``standard`` or the authors' ``mario_code`` (docs/authors_code.md)."""
         from pts_torchrl.envs.mario.physics import mario_initial_state
 
         if algorithm not in ("q_lambda", "sarsa_lambda"):
@@ -331,7 +350,7 @@ class MarioFusedAgent:
         learner = MarioLearnerParams(algorithm == "sarsa_lambda", float(alpha), float(gamma), float(lmbda),
                                      float(epsilon), float(trace_threshold), bool(corrected_selection),
                                      _SHAPING_IDS[shaping],
-                                     float(beta), NO_CAP if cap is None else int(cap))
+                                     float(beta), NO_CAP if cap is None else int(cap), episode_end_id(episode_end))
         initial = mario_arrays(mario_initial_state(level, params, 1))
         return cls(level_arrays(level, params), initial, learner, source, None if ppr_decay is None else float(ppr_decay),
                    int(batch))
@@ -349,7 +368,7 @@ class MarioFusedAgent:
             traces=allocate_traces(*q_layout),
             phi=np.zeros((b, a, f) if dynamic else (b, 1, 1), dtype=dtype),
             phi_traces=allocate_traces(*phi_layout),
-            psi=np.full(b, float(psi0)))
+            psi=np.full(b, float(psi0)), initial_potential=np.zeros(b))
 
     def initial_action(self, st: MarioFusedState, initial_draws: np.ndarray) -> None:
         """``st.action`` = behaviour at the current states from ``initial_draws`` ``[B, 6]`` float64."""
@@ -366,15 +385,16 @@ class MarioFusedAgent:
         b = self.batch
         draws = as_draws(draws, (draws.shape[0], b, 2, N_DRAWS))
         check_outputs(steps_out, returns_out, (b, max_episodes))
+        expect("initial_potential", st.initial_potential, (b,), np.float64)
         if st.theta.shape != (b, N_ACTIONS, N_STATES) or not st.theta.flags.c_contiguous:
             raise ValueError(f"theta must be C-contiguous {(b, N_ACTIONS, N_STATES)}")
         q_layout, phi_layout = self._traces_layout()
-        check_traces("traces", st.traces, *q_layout, draws.shape[0])
+        check_traces("traces", st.traces, *q_layout, draws.shape[0] * self.clock_steps_per_row)
         check_traces("phi_traces", st.phi_traces, *phi_layout, draws.shape[0])
         run_chunk_kernel(self.level, st.game, self.initial, self.learner, self.source, self.ppr_decay is not None,
                          0.0 if self.ppr_decay is None else self.ppr_decay, st.action, st.t, st.ret, st.episodes,
-                         st.theta, st.traces, st.phi, st.phi_traces, st.psi, draws, st.cursor, int(max_episodes),
-                         steps_out, returns_out)
+                         st.theta, st.traces, st.phi, st.phi_traces, st.psi, st.initial_potential, draws, st.cursor,
+                         int(max_episodes), steps_out, returns_out)
         return bool((st.episodes >= max_episodes).all())
 
     def exact_weights(self, st: MarioFusedState) -> tuple[np.ndarray, np.ndarray]:
