@@ -7,7 +7,7 @@ import torch
 from torch import nn
 
 from pts_torchrl.learners.td_errors import q_learning_td_error, sarsa_td_error
-from pts_torchrl.learners.traces import ReplacingTraces
+from pts_torchrl.learners.lazy_traces import LazyTraces
 
 if TYPE_CHECKING:
     from pts_torchrl.modules.linear_q import LinearQ
@@ -29,10 +29,14 @@ class TDLambda(nn.Module):
     4. ``e <- 0`` at the end of an episode and, for Q(lambda), after a non-greedy ``a'`` (Watkins' cut);
        otherwise ``e <- gamma lambda e``, traces under ``trace_threshold`` dropped.
 
+    The traces are applied lazily (:class:`~pts_torchrl.learners.lazy_traces.LazyTraces`): per step the
+    work is O(n_active x actions); ``q``'s reads see the pending updates, :meth:`flush` writes them into
+    ``q.weight`` once every trial's last step has ended (the online trainer does at a run's end).
+
     A truncated episode bootstraps from ``s'`` (pass ``terminated=False``, ``done=True``).
 
     ``episode_end`` other than ``standard`` is the authors' Java code (docs/authors_code.md): step 2
-    bootstraps whatever ``terminated`` says, step 4 keeps the traces at ``done`` (Watkins' cut still
+    bootstraps whatever ``terminated`` says, step 4 decays the traces at ``done`` too (Watkins' cut still
     applies), and the trainer then calls :meth:`end_episodes` for the extra end update.
 
     Example:
@@ -59,8 +63,9 @@ class TDLambda(nn.Module):
             raise ValueError(f"need alpha > 0, 0 < gamma <= 1, 0 <= lambda <= 1; got {alpha}, {gamma}, {lmbda}")
         self.q, self.algorithm = q, algorithm
         self.alpha, self.gamma, self.lmbda = alpha, gamma, lmbda
-        self.traces = ReplacingTraces(q.weight.shape[0], q.n_active, gamma * lmbda, trace_threshold,
-                                      device=q.weight.device)
+        self.traces = LazyTraces(q.weight.shape[0], q.n_actions, q.n_features, q.n_active, gamma * lmbda,
+                                 trace_threshold, device=q.weight.device)
+        q.attach(self.traces)
 
     def update(self, features: torch.Tensor, action: torch.Tensor, reward: torch.Tensor, next_action_value: torch.Tensor,
                next_action: torch.Tensor, next_greedy: torch.Tensor, terminated: torch.Tensor, done: torch.Tensor,
@@ -72,9 +77,11 @@ class TDLambda(nn.Module):
         """
         if active is None:
             active = torch.ones_like(done)
-        index = self.q.flat_index(features, action)  # checked once: no index reaches another trial
-        self.traces.visit(features, index, active)
-        q_sa = self.q.value_at(index).to(torch.float64)
+        self.q.flat_index(features, action)  # the range check: no index reaches another trial
+        weights = [self.q.weight]
+        self.traces.begin(active)
+        self.traces.visit(weights, features, action, active)
+        q_sa = self.traces.value(self.q.weight, 0, features, action).to(torch.float64)
         standard = self.episode_end == "standard"
         discount = self.gamma * (~terminated | (not standard)).to(torch.float64)
         ending = done if standard else torch.zeros_like(done)
@@ -87,8 +94,8 @@ class TDLambda(nn.Module):
             delta = sarsa_td_error(q_sa, reward, discount, next_action_value, next_action)
             cut = ending
         delta = torch.where(active, delta, torch.zeros_like(delta))
-        self.traces.add_to(self.q.weight, self.alpha * delta)
-        self.traces.clear(cut | ~active)
+        self.traces.append(0, self.alpha * delta, active)
+        self.traces.end(weights, cut, active)
         return delta
 
     def end_episodes(self, features: torch.Tensor, action: torch.Tensor, shaping: torch.Tensor,
@@ -96,23 +103,27 @@ class TDLambda(nn.Module):
         """The authors' extra update at the end of the ``ended`` trials' episodes; returns ``delta_end`` ``[B]``.
 
         Called after :meth:`update` of the last step with ``(x_T, a_T)`` (``features``, ``action``) and
-        the end's shaping ``F_end`` (``shaping``): ``delta_end = F_end - Q(x_T, a_T)`` (reward 0, no
-        bootstrap; ``QLambdaAgent.endEpisode``), ``theta += alpha delta_end gamma lambda e`` along the
-        traces of the last step, one decay on (the oldest entry, which the framework's decay drops, takes
-        part at ``(gamma lambda)^L``, under ``trace_threshold``); ``mario_code`` also ``theta(x_T, a_T) +=
-        alpha delta_end`` (its trace is 1 there); then ``e <- 0``.
+        the end's shaping ``F_end`` (``shaping``): one more step of the ended trials' trace clock,
+        ``delta_end = F_end - Q(x_T, a_T)`` (reward 0, no bootstrap; ``QLambdaAgent.endEpisode``),
+        ``theta += alpha delta_end e`` along the traces after the last step's decay (a visit of step ``t_f``
+        receives ``alpha delta_end (gamma lambda)^(T + 1 - t_f)`` while within ``L`` steps and uncut: exactly
+        the framework's decay, its threshold drop included, then its update), then a cut (``e <- 0``).
+        ``mario_code`` sets the trace of ``(x_T, a_T)`` to 1 first (a visit, replacing: its code sets the
+        trace after each update).
         """
-        index = self.q.flat_index(features, action)
-        q_end = self.q.value_at(index).to(torch.float64)
-        delta = torch.where(ended, shaping.to(torch.float64) - q_end, torch.zeros_like(q_end))
-        step = self.alpha * delta
-        self.traces.add_to(self.q.weight, step * (self.gamma * self.lmbda))
+        weights = [self.q.weight]
+        self.traces.begin(ended)
         if self.episode_end == "mario_code":
-            index, step = index[ended], step[ended]
-            self.q.weight.view(-1).index_add_(0, index.reshape(-1),
-                                              step[:, None].expand_as(index).reshape(-1).to(self.q.weight.dtype))
-        self.traces.clear(ended)
+            self.traces.visit(weights, features, action, ended)
+        q_end = self.traces.value(self.q.weight, 0, features, action).to(torch.float64)
+        delta = torch.where(ended, shaping.to(torch.float64) - q_end, torch.zeros_like(q_end))
+        self.traces.append(0, self.alpha * delta, ended)
+        self.traces.end(weights, ended, ended)
         return delta
+
+    def flush(self) -> None:
+        """Write every pending update into ``q.weight`` and retire the visits (once nothing more runs)."""
+        self.traces.materialize([self.q.weight], in_place=True)
 
 
 def WatkinsQLambda(q: LinearQ, alpha: float, gamma: float, lmbda: float, trace_threshold: float = 1e-3) -> TDLambda:
