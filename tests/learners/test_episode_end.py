@@ -22,9 +22,13 @@ from torch import nn
 from pts_torchrl.config import ConfigError, load_config
 from pts_torchrl.kernels.agent import LearnerParams
 from pts_torchrl.kernels.buffers import allocate_traces
-from pts_torchrl.kernels.step import SHAPING_DYNAMIC, SHAPING_NONE, SHAPING_STATE, episode_end_id, shape_and_update
+from pts_torchrl.kernels.step import (
+    SHAPING_DYNAMIC, SHAPING_NONE, SHAPING_STATE, episode_end_id, shape_and_update, shares_phi_traces,
+)
+from pts_torchrl.kernels.traces import NOW, materialize_kernel, trial_traces, values
 from pts_torchrl.learners import TDLambda
 from pts_torchrl.modules import CallableSourcePolicy, LinearQ, PolicyTransferShaping, StatePotentialShaping, identity_mapping
+from pts_torchrl.modules.egreedy import is_greedy
 from pts_torchrl.trainers import OnlineTrainer
 from pts_torchrl.trainers.agent_spec import episode_end_semantics
 from pts_torchrl.trainers.experiment import make_run
@@ -65,20 +69,21 @@ class Chain:
 
 
 class ActionZero(nn.Module):
-    """A behaviour that always takes action 0 (greedy or not: the trainer checks Q itself)."""
+    """A behaviour that always takes action 0, greedy or not (its flag: ``Q(s', 0) == max Q(s', .)``)."""
 
     def select(self, values, observation, draws):
-        return torch.zeros(values.shape[0], dtype=torch.int64), None
+        action = torch.zeros(values.shape[0], dtype=torch.int64)
+        return action, is_greedy(values, action)
 
     def end_episodes(self, mask):
         pass
 
 
-def torch_episode(algorithm, semantics, ending, shaping="none", q_s3_a1=-1.0):
+def torch_episode(algorithm, semantics, ending, shaping="none", q_s3_a1=-1.0, threshold=1e-3):
     """``Q(s_i, 0)`` and ``Phi(s_i, 0)`` after one episode on the torch path (OnlineTrainer)."""
     q = LinearQ(1, 2, 4, 1, initial_value=-1.0, dtype=torch.float64)
     q.weight.data[0, 1, 3] = q_s3_a1
-    learner = TDLambda(q, algorithm, ALPHA, GAMMA, LMBDA, 1e-3, semantics)
+    learner = TDLambda(q, algorithm, ALPHA, GAMMA, LMBDA, threshold, semantics)
     module = None
     if shaping == "dynamic":
         source = CallableSourcePolicy(lambda obs: SOURCE[obs[:, 0].long()], 2)
@@ -94,27 +99,33 @@ def torch_episode(algorithm, semantics, ending, shaping="none", q_s3_a1=-1.0):
     return q.weight[0, 0].tolist(), phi
 
 
-def fused_episode(algorithm, semantics, ending, shaping="none", q_s3_a1=-1.0):
-    """The same episode through the fused kernels' step (:func:`shape_and_update`), as ``_run_trial`` calls it."""
-    lp = LearnerParams(algorithm == "sarsa_lambda", ALPHA, GAMMA, LMBDA, 0.0, 1e-3, False, episode_end_id(semantics))
+def fused_episode(algorithm, semantics, ending, shaping="none", q_s3_a1=-1.0, threshold=1e-3):
+    """The same episode through the fused kernels' step (:func:`shape_and_update`) on the lazily applied traces, as
+    ``_run_trial`` calls it; the exact weights (pending updates materialized into copies)."""
+    lp = LearnerParams(algorithm == "sarsa_lambda", ALPHA, GAMMA, LMBDA, 0.0, threshold, False,
+                       episode_end_id(semantics))
     mode = {"none": SHAPING_NONE, "dynamic": SHAPING_DYNAMIC, "state": SHAPING_STATE}[shaping]
-    w, pw, tmp, pot0 = np.full((2, 4), -1.0), np.zeros((2, 4)), np.empty(1), np.zeros(1)
-    w[1, 3] = q_s3_a1
-    tr, ptr = allocate_traces(1, 40, 4), allocate_traces(1, 40, 4)
-    q_traces = [tr.feat[0], tr.act[0], tr.val[0], tr.pos[0]]
-    phi_traces = [ptr.feat[0], ptr.act[0], ptr.val[0], ptr.pos[0]]
-    count = pcount = 0
+    shared = shares_phi_traces(mode, lp.sarsa, lp.episode_end)
+    w, pw, pot0 = np.full((1, 2, 4), -1.0), np.zeros((1, 2, 4)), np.zeros(1)
+    w[0, 1, 3] = q_s3_a1
+    tr = allocate_traces(1, 4, 1, GAMMA * LMBDA, threshold, 2 if shared else 1)
+    ptr = allocate_traces(1, 4, 1, GAMMA * LMBDA, threshold)
+    trb, ptrb = trial_traces(tr, 0), trial_traces(ptr, 0)
+    q_next = np.empty(2)
     for i, r in enumerate(REWARDS[ending]):
         x, x_next = np.array([i]), np.array([i + 1])
         done = i == 2
         cont = 0.0 if done and ending == "failure" and semantics == "standard" else 1.0
-        q_next = w[:, i + 1].copy()
+        values(trb, w[0], 0, x_next, trb.clock[NOW], q_next)
         pot = SOURCE[i].numpy().astype(np.float64) if shaping == "dynamic" else np.full(2, float(POTENTIAL[i]))
         pot_next = np.full(2, float(POTENTIAL[i + 1]))
-        count, pcount = shape_and_update(w, pw, tmp, *q_traces, count, *phi_traces, pcount, x, 0, x_next, 0, r, cont,
-                                         done, i == 0, q_next[0] == q_next.max(), q_next, pot, pot_next, pot0, mode,
-                                         BETA, lp)
-    return w[0].tolist(), pw[0].tolist() if shaping == "dynamic" else None
+        shape_and_update(w[0], pw[0], trb, ptrb, x, 0, x_next, 0, r, cont, done, i == 0, q_next[0] == q_next.max(),
+                         q_next, pot, pot_next, pot0, mode, BETA, lp)
+    theta, phi = w.copy(), pw.copy()
+    materialize_kernel(tr, theta, phi if shared else theta)
+    if mode == SHAPING_DYNAMIC and not shared:
+        materialize_kernel(ptr, phi, phi)
+    return theta[0, 0].tolist(), phi[0, 0].tolist() if shaping == "dynamic" else None
 
 
 ENGINES = [torch_episode, fused_episode]
@@ -161,6 +172,24 @@ NON_GREEDY = {
 def test_a_non_greedy_last_action_separates_q_lambda_from_sarsa(engine, algorithm, semantics, ending):
     q, _ = engine(algorithm, semantics, ending, q_s3_a1=0.0)
     assert q == NON_GREEDY[algorithm, semantics, ending]
+
+
+# A threshold that leaves L = 2 updates per visit (0.5 >= 0.3 > 0.25), capped episode (deltas 0, 0, 0): the
+# authors' decay after step 3 drops e(s_1, 0) = 0.25, so the end update (delta_end = 0 - Q(s_3, 0) = +1) reaches
+# (s_2, 0) alone: -1 + 0.5 * 0.5 = -0.75. (The eager port's approximation, the end update along step 3's traces
+# times gamma lambda, also moved Q(s_1, 0) by 0.5 * 0.5 * 0.5 to -0.875.) The Mario code also moves (s_3, 0) by 0.5.
+THRESHOLD = {
+    ("q_lambda", "framework"): [-1.0, -1.0, -0.75, -1.0],
+    ("sarsa_lambda", "framework"): [-1.0, -1.0, -0.75, -1.0],
+    ("q_lambda", "mario_code"): [-1.0, -1.0, -0.75, -0.5],
+}
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+@pytest.mark.parametrize("algorithm, semantics", sorted(THRESHOLD))
+def test_the_end_update_skips_what_the_decay_drops(engine, algorithm, semantics):
+    q, _ = engine(algorithm, semantics, "cap", threshold=0.3)
+    assert q == THRESHOLD[algorithm, semantics]
 
 
 # Dynamic PTS. Phi, every semantics: step 1 delta_phi = -1 + 0 - 0, Phi(s_0) = -0.5; step 2 delta_phi = 0;
