@@ -1,8 +1,8 @@
 """Both engines are one agent over the whole option space: identical episodes and final Q and Phi, float64.
 
 Every family x phase/method x learner x {dynamic, static} PTS x {Q, Q + Phi} selection x episode end
-(``standard``, ``authors_code``), with the PPR and initial-value overrides, at tiny sizes; the source policies are random tables rounded to one decimal,
-so greedy ties (and their tie-breaking draws) are frequent.
+(``standard``, ``authors_code``), with the PPR and initial-value overrides, at tiny sizes; the source
+policies are random tables rounded to one decimal, so greedy ties (and their tie-breaking draws) are frequent.
 """
 from __future__ import annotations
 
