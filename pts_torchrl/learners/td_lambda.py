@@ -13,6 +13,7 @@ if TYPE_CHECKING:
     from pts_torchrl.modules.linear_q import LinearQ
 
 Algorithm = Literal["q_lambda", "sarsa_lambda"]
+EpisodeEnd = Literal["standard", "framework", "mario_code"]
 
 
 class TDLambda(nn.Module):
@@ -34,6 +35,10 @@ class TDLambda(nn.Module):
 
     A truncated episode bootstraps from ``s'`` (pass ``terminated=False``, ``done=True``).
 
+    ``episode_end`` other than ``standard`` is the authors' Java code (docs/authors_code.md): step 2
+    bootstraps whatever ``terminated`` says, step 4 decays the traces at ``done`` too (Watkins' cut still
+    applies), and the trainer then calls :meth:`end_episodes` for the extra end update.
+
     Example:
         >>> import torch
         >>> from pts_torchrl.modules import LinearQ
@@ -47,8 +52,11 @@ class TDLambda(nn.Module):
     """
 
     def __init__(self, q: LinearQ, algorithm: Algorithm, alpha: float, gamma: float, lmbda: float,
-                 trace_threshold: float = 1e-3) -> None:
+                 trace_threshold: float = 1e-3, episode_end: EpisodeEnd = "standard") -> None:
         super().__init__()
+        if episode_end not in ("standard", "framework", "mario_code"):
+            raise ValueError(f"unknown episode_end {episode_end!r}; use 'standard', 'framework' or 'mario_code'")
+        self.episode_end = episode_end
         if algorithm not in ("q_lambda", "sarsa_lambda"):
             raise ValueError(f"unknown algorithm {algorithm!r}; use 'q_lambda' or 'sarsa_lambda'")
         if alpha <= 0 or not 0 < gamma <= 1 or not 0 <= lmbda <= 1:
@@ -74,22 +82,47 @@ class TDLambda(nn.Module):
         self.traces.begin(active)
         self.traces.visit(weights, features, action, active)
         q_sa = self.traces.value(self.q.weight, 0, features, action).to(torch.float64)
-        discount = self.gamma * (~terminated).to(torch.float64)
+        standard = self.episode_end == "standard"
+        discount = self.gamma * (~terminated | (not standard)).to(torch.float64)
+        ending = done if standard else torch.zeros_like(done)
         reward = reward.to(torch.float64)
         next_action_value = next_action_value.to(torch.float64)
         if self.algorithm == "q_lambda":
             delta = q_learning_td_error(q_sa, reward, discount, next_action_value)
-            cut = done | ~next_greedy
+            cut = ending | ~next_greedy
         else:
             delta = sarsa_td_error(q_sa, reward, discount, next_action_value, next_action)
-            cut = done
+            cut = ending
         delta = torch.where(active, delta, torch.zeros_like(delta))
         self.traces.append(0, self.alpha * delta, active)
         self.traces.end(weights, cut, active)
         return delta
 
+    def end_episodes(self, features: torch.Tensor, action: torch.Tensor, shaping: torch.Tensor,
+                     ended: torch.Tensor) -> torch.Tensor:
+        """The authors' extra update at the end of the ``ended`` trials' episodes; returns ``delta_end`` ``[B]``.
+
+        Called after :meth:`update` of the last step with ``(x_T, a_T)`` (``features``, ``action``) and
+        the end's shaping ``F_end`` (``shaping``): one more step of the ended trials' trace clock,
+        ``delta_end = F_end - Q(x_T, a_T)`` (reward 0, no bootstrap; ``QLambdaAgent.endEpisode``),
+        ``theta += alpha delta_end e`` along the traces after the last step's decay (a visit of step ``t_f``
+        receives ``alpha delta_end (gamma lambda)^(T + 1 - t_f)`` while within ``L`` steps and uncut: exactly
+        the framework's decay, its threshold drop included, then its update), then a cut (``e <- 0``).
+        ``mario_code`` sets the trace of ``(x_T, a_T)`` to 1 first (a visit, replacing: its code sets the
+        trace after each update).
+        """
+        weights = [self.q.weight]
+        self.traces.begin(ended)
+        if self.episode_end == "mario_code":
+            self.traces.visit(weights, features, action, ended)
+        q_end = self.traces.value(self.q.weight, 0, features, action).to(torch.float64)
+        delta = torch.where(ended, shaping.to(torch.float64) - q_end, torch.zeros_like(q_end))
+        self.traces.append(0, self.alpha * delta, ended)
+        self.traces.end(weights, ended, ended)
+        return delta
+
     def flush(self) -> None:
-        """Write every pending update into ``q.weight`` (after each trial's last step: an episode end cut it)."""
+        """Write every pending update into ``q.weight`` and retire the visits (once nothing more runs)."""
         self.traces.materialize([self.q.weight], in_place=True)
 
 
