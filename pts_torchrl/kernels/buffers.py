@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pts_torchrl.kernels.traces import LazyTraces, powers, ring_length, trace_length
+from pts_torchrl.kernels.traces import LazyTraces, materialize_kernel, powers, ring_length, trace_length
 
 MAX_CLOCK = np.iinfo(np.int32).max
 """The steps a trial's traces can count (``vis_t`` is int32)."""
@@ -62,3 +62,14 @@ def check_outputs(steps_out: np.ndarray, returns_out: np.ndarray, shape: tuple) 
         raise ValueError(f"steps_out must be int32 {shape}")
     if returns_out.shape != shape or returns_out.dtype != np.float64:
         raise ValueError(f"returns_out must be float64 {shape}")
+
+
+def exact_tables(traces: LazyTraces, phi_traces: LazyTraces, theta: np.ndarray, phi: np.ndarray, shared: bool,
+                 own_phi: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Copies of ``theta`` and ``phi`` with every pending trace update applied (the trace state unchanged):
+    Q's structure serves ``phi`` too when ``shared`` (SARSA + dynamic PTS), Phi's own when ``own_phi``."""
+    theta, phi = theta.copy(), phi.copy()
+    materialize_kernel(traces, theta, phi if shared else theta)
+    if own_phi:
+        materialize_kernel(phi_traces, phi, phi)
+    return theta, phi

@@ -31,7 +31,7 @@ from pts_torchrl.envs.mountain_car import MountainCarParams
 from pts_torchrl.envs.mountain_car_3d import MountainCar3DParams
 from pts_torchrl.kernels.agent import EnvParams, LearnerParams, ShapingParams, initial_action_kernel, run_chunk_kernel
 from pts_torchrl.kernels.behaviour import SourceParams
-from pts_torchrl.kernels.buffers import allocate_traces, as_draws, check_outputs, check_traces, expect
+from pts_torchrl.kernels.buffers import allocate_traces, as_draws, check_outputs, check_traces, exact_tables, expect
 from pts_torchrl.kernels.mappings import Mapping, kernel_mapping
 from pts_torchrl.kernels.physics import CART_POLE, EPISODE_CAP, MC2D, MC3D, N_ACTIONS, STATE_DIM, env_params
 from pts_torchrl.kernels.step import (
@@ -39,7 +39,7 @@ from pts_torchrl.kernels.step import (
     shares_phi_traces,
 )
 from pts_torchrl.kernels.tiles import TileParams, make_tiles
-from pts_torchrl.kernels.traces import LazyTraces, materialize_kernel
+from pts_torchrl.kernels.traces import LazyTraces
 from pts_torchrl.kernels.value_checks import check_state_values
 from pts_torchrl.modules.mappings import identity_mapping
 from pts_torchrl.modules.draw_slots import N_DRAWS
@@ -245,11 +245,7 @@ class FusedAgent:
 
     def exact_weights(self, st: FusedState) -> tuple[np.ndarray, np.ndarray]:
         """Copies of ``theta`` and ``phi`` with every pending trace update applied (the trace state unchanged)."""
-        theta, phi = st.theta.copy(), st.phi.copy()
-        materialize_kernel(st.traces, theta, phi if self.shared_traces else theta)
-        if self.own_phi_traces:
-            materialize_kernel(st.phi_traces, phi, phi)
-        return theta, phi
+        return exact_tables(st.traces, st.phi_traces, st.theta, st.phi, self.shared_traces, self.own_phi_traces)
 
     def _check(self, st: FusedState, rows: int = 0) -> None:
         b, a, f = self.batch, self.n_actions, self.tiles.n_features

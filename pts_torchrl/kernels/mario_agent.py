@@ -32,7 +32,7 @@ from pts_torchrl.envs.mario.level import LevelTensors
 from pts_torchrl.envs.mario.params import MarioParams
 from pts_torchrl.envs.mario.physics import N_ACTIONS
 from pts_torchrl.kernels._jit import leaf
-from pts_torchrl.kernels.buffers import allocate_traces, as_draws, check_outputs, check_traces, expect
+from pts_torchrl.kernels.buffers import allocate_traces, as_draws, check_outputs, check_traces, exact_tables, expect
 from pts_torchrl.kernels.mario_game import (
     MarioArrays, MarioLevelArrays, _index_of, _reset, _row, _tick, level_arrays, mario_arrays, source_state,
     tick_scratch,
@@ -42,7 +42,7 @@ from pts_torchrl.kernels.step import (
     EPISODE_END_STANDARD, SHAPING_DYNAMIC, SHAPING_NONE, SHAPING_STATIC, episode_end_id, shape_and_update,
     shares_phi_traces,
 )
-from pts_torchrl.kernels.traces import NOW, LazyTraces, materialize_kernel, trial_traces, values
+from pts_torchrl.kernels.traces import NOW, LazyTraces, trial_traces, values
 from pts_torchrl.modules.draw_slots import N_DRAWS, NEXT, RESET, U_ACTION, U_EXPLORE, U_REUSE, U_RHO, U_TIE
 
 _SHAPING_IDS = {"none": SHAPING_NONE, "dynamic": SHAPING_DYNAMIC, "static": SHAPING_STATIC}
@@ -401,8 +401,4 @@ class MarioFusedAgent:
 
     def exact_weights(self, st: MarioFusedState) -> tuple[np.ndarray, np.ndarray]:
         """Copies of ``theta`` and ``phi`` with every pending trace update applied (the trace state unchanged)."""
-        theta, phi = st.theta.copy(), st.phi.copy()
-        materialize_kernel(st.traces, theta, phi if self.shared_traces else theta)
-        if self.own_phi_traces:
-            materialize_kernel(st.phi_traces, phi, phi)
-        return theta, phi
+        return exact_tables(st.traces, st.phi_traces, st.theta, st.phi, self.shared_traces, self.own_phi_traces)

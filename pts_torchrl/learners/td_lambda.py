@@ -47,7 +47,7 @@ class TDLambda(nn.Module):
         >>> features, nothing = torch.tensor([[2]]), torch.tensor([False])
         >>> delta = learner.update(features, torch.tensor([1]), torch.tensor([-1.0]), torch.zeros(1, 2),
         ...                        torch.tensor([0]), torch.tensor([True]), nothing, nothing)
-        >>> delta, q.weight[0, 1, 2]
+        >>> delta, q.exact_weight()[0, 1, 2]  # the raw q.weight holds the update as pending until a flush
         (tensor([-1.], dtype=torch.float64), tensor(-0.5000))
     """
 
