@@ -101,7 +101,7 @@ def end_shaping(mode, episode_end, gamma, pot0, pot_end):
 @leaf
 def shape_and_update(w, pw, tr, ptr, x, a, x_next, a_next, r, cont, done, first, greedy, q_next, pot, pot_next, pot0,
                      mode, beta, lp):
-    """Steps 4-5 for one trial: the shaping reward F, Phi's update, then Q's (/work/spec/lazy_traces.md).
+    """Steps 4-5 for one trial: the shaping reward F, Phi's update, then Q's (docs/architecture.md, "Sparse traces").
 
     ``c = cont = 1 - terminated``. Dynamic PTS (Brys et al. 2015; Harutyunyan et al. 2015), ``pot[a] =
     R_pi(s, a)``: ``delta_phi = -R_pi(s, a) + gamma c Phi(x', a') - Phi(x, a)``, ``Phi += beta delta_phi

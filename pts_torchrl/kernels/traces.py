@@ -1,4 +1,7 @@
-"""Lazily applied replacing eligibility traces for one trial (Singh & Sutton 1996), /work/spec/lazy_traces.md.
+"""Lazily applied replacing eligibility traces for one trial (Singh & Sutton 1996).
+
+The algorithm: docs/architecture.md, "Sparse traces"; its scalar reference, which this file follows operation
+for operation: tests/lazy_reference.py.
 
 With replacing traces a feature ``f`` has at most one live (action, visit time) pair ``(vis_a[f], vis_t[f])``.
 A visit at step ``t_f`` receives, at steps ``u = t_f .. end``, the update ``c(u) gl^(u - t_f)`` (``c = alpha
@@ -40,32 +43,6 @@ class LazyTraces(NamedTuple):
     vis_a: np.ndarray  # [B, F] int8: its action
     ring: np.ndarray  # [B, R, n_active] int32: the features visited at step t, at t % R; -1 empty
     powers: np.ndarray  # [L] float64: gl^j by repeated multiplication (shared by the trials)
-
-
-def trace_length(gamma_lambda: float, threshold: float, max_length: int = 10_000) -> int:
-    """``L``: the updates one visit receives, ``1 + max{k : (gamma lambda)^k >= threshold}`` (the dense traces'
-    exact cut-off, ``gl^k`` by repeated multiplication).
-
-    >>> trace_length(0.95, 1e-3), trace_length(0.45, 1e-3), trace_length(0.0, 1e-3)
-    (135, 9, 1)
-    """
-    length, value = 1, gamma_lambda
-    while value >= threshold and length < max_length:
-        length, value = length + 1, value * gamma_lambda
-    if value >= threshold:
-        raise ValueError(f"traces with gamma*lambda={gamma_lambda} stay above threshold={threshold}; "
-                         "raise trace_threshold or lower lambda")
-    return length
-
-
-def powers(gamma_lambda: float, length: int) -> np.ndarray:
-    """``gl^j`` for ``j < L``: ``pow[0] = 1``, ``pow[j] = pow[j - 1] * gl`` (float64)."""
-    out = np.empty(length)
-    value = 1.0
-    for j in range(length):
-        out[j] = value
-        value = value * gamma_lambda
-    return out
 
 
 def ring_length(length: int) -> int:

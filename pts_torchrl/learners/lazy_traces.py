@@ -6,7 +6,7 @@ from typing import Sequence
 import torch
 from torch import nn
 
-from pts_torchrl.learners.traces import trace_length
+from pts_torchrl.learners.traces import powers, trace_length
 from pts_torchrl.learners.tiling_sum import tiling_sum
 
 
@@ -39,10 +39,7 @@ class LazyTraces(nn.Module):
         # index is a bitwise and (any such length gives the same numbers)
         self.block, self.ring_steps, self.slots = (length + 1) // 2, 1 << length.bit_length(), 1 << (length - 1).bit_length()
         self.n_actions, self.n_features, self.n_active, self.n_tables = n_actions, n_features, n_active, n_tables
-        power = [1.0]
-        for _ in range(1, length):
-            power.append(power[-1] * gamma_lambda)
-        power += [0.0] * (2 * self.block + 1 - length)  # padding read only by masked lanes
+        power = powers(gamma_lambda, length).tolist() + [0.0] * (2 * self.block + 1 - length)  # padding: masked lanes
         batch = batch_size
         self.register_buffer("power", torch.tensor(power, dtype=torch.float64, device=device), persistent=False)
         self.register_buffer("now", torch.zeros(batch, dtype=torch.int64, device=device))

@@ -1,9 +1,20 @@
-"""How long a replacing eligibility trace lives under a threshold (Singh & Sutton 1996)."""
+"""How long a replacing eligibility trace lives under a threshold, and its decay factors (Singh & Sutton 1996).
+
+Torch- and numba-free: both engines' lazily applied traces (``kernels/traces.py``, ``learners/lazy_traces.py``)
+take their constants from here.
+"""
 from __future__ import annotations
+
+import numpy as np
 
 
 def trace_length(gamma_lambda: float, threshold: float, max_length: int = 10_000) -> int:
-    """Steps a trace lives: ``1 + max{k : (gamma lambda)^k >= threshold}``, the decays it survives."""
+    """``L``: the updates one visit receives, ``1 + max{k : (gamma lambda)^k >= threshold}`` (the dense traces'
+    exact cut-off, ``gl^k`` by repeated multiplication).
+
+    >>> trace_length(0.95, 1e-3), trace_length(0.45, 1e-3), trace_length(0.0, 1e-3)
+    (135, 9, 1)
+    """
     if not 0.0 <= gamma_lambda <= 1.0 or not 0.0 < threshold <= 1.0:
         raise ValueError(f"need 0 <= gamma*lambda <= 1 and 0 < threshold <= 1, got {gamma_lambda}, {threshold}")
     length, value = 1, gamma_lambda
@@ -15,3 +26,13 @@ def trace_length(gamma_lambda: float, threshold: float, max_length: int = 10_000
             "steps; raise trace_threshold or lower lambda"
         )
     return length
+
+
+def powers(gamma_lambda: float, length: int) -> np.ndarray:
+    """``gl^j`` for ``j < L``: ``pow[0] = 1``, ``pow[j] = pow[j - 1] * gl`` (float64, the dense traces' decays)."""
+    out = np.empty(length)
+    value = 1.0
+    for j in range(length):
+        out[j] = value
+        value = value * gamma_lambda
+    return out
