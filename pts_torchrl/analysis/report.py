@@ -21,7 +21,7 @@ from pts_torchrl.analysis.figures import FAMILIES, family_of, figure_title
 from pts_torchrl.analysis.plots import write_figures
 from pts_torchrl.analysis.results import EpisodeTable, read_episodes
 from pts_torchrl.analysis.stats import EQUIVALENCE_MARGIN, pairwise_stats, write_stats
-from pts_torchrl.config import ExperimentConfig, load_config
+from pts_torchrl.config import ExperimentConfig, TaskConfig, load_config
 
 __all__ = ["evaluate_claim", "write_report"]
 
@@ -54,6 +54,14 @@ def evaluate_claim(claim: Claim, table: EpisodeTable, cfg: ExperimentConfig, *, 
     return claim.check(curves, ctx)
 
 
+def _task(task: TaskConfig) -> str:
+    """One task's row: env (with the Cart Pole pole mass), episodes, learner, gamma, lambda, episode end."""
+    env = task.env.name + ("" if task.env.pole_mass is None else f" (pole mass {task.env.pole_mass:g})")
+    learner = task.learner
+    return (f"{env}, {task.episodes} episodes, {learner.kind}, gamma {learner.gamma:g}, lambda {learner.lmbda:g}, "
+            f"episode end {learner.episode_end}")
+
+
 def _settings(cfg: ExperimentConfig, results_dir: Path) -> list[str]:
     t = cfg.transfer
     lines = ["## Settings", "", "From `config.yaml` (the resolved config of this run).", "",
@@ -61,8 +69,7 @@ def _settings(cfg: ExperimentConfig, results_dir: Path) -> list[str]:
              f"| experiment | {cfg.experiment} |", f"| profile | {cfg.profile or '-'} |",
              f"| trials | {cfg.trials} |", f"| seed | {cfg.seed} |",
              f"| engine | {cfg.engine.backend} ({cfg.engine.dtype}, {cfg.engine.device}) |",
-             f"| source | {cfg.source.env.name}, {cfg.source.episodes} episodes, {cfg.source.learner.kind} |",
-             f"| target | {cfg.target.env.name}, {cfg.target.episodes} episodes, {cfg.target.learner.kind} |",
+             f"| source | {_task(cfg.source)} |", f"| target | {_task(cfg.target)} |",
              f"| transfer after | {', '.join(map(str, t.source_episodes))} source episodes |",
              f"| methods | {', '.join(t.methods)} |", f"| mapping | {t.mapping} |",
              f"| PTS | beta {t.pts.beta:.4g}, static {t.pts.static}, corrected selection "

@@ -1,7 +1,10 @@
 """REPORT.md on a fabricated results directory: claims that clearly hold and clearly fail."""
 from __future__ import annotations
 
+import gzip
+import importlib.util
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -15,8 +18,10 @@ CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 TRIALS, EPISODES = 10, 100
 
 
-def _results_dir(tmp_path: Path) -> Path:
-    cfg = load_config(CONFIGS / "cart_pole.yaml", "quick", [f"trials={TRIALS}", f"target.episodes={EPISODES}"])
+def _results_dir(tmp_path: Path, *overrides: str) -> Path:
+    cfg = load_config(CONFIGS / "cart_pole.yaml", "quick", [f"trials={TRIALS}", f"target.episodes={EPISODES}",
+                                                            *overrides])
+    tmp_path.mkdir(parents=True, exist_ok=True)
     dump_config(cfg, tmp_path / "config.yaml")
     (tmp_path / "versions.json").write_text(json.dumps({"torch": "2.13", "pts_torchrl": "0.1.0"}))
     rng = np.random.default_rng(0)
@@ -68,3 +73,28 @@ def test_missing_method_is_not_run(tmp_path):
     assert outcome == "not run (the transfer after 100 episodes lacks method(s) ppr, pts, pts+ppr)"
     assert evaluate_claim(CLAIMS[5], EpisodeTable.from_rows(rows), cfg) == \
         "not run (no transfer after 25 episodes in this run)"
+
+
+def test_the_settings_name_each_tasks_pole_mass_gamma_and_episode_end(tmp_path):
+    text = write_report(_results_dir(tmp_path, "target.learner.gamma=0.99",
+                                     "target.learner.episode_end=authors_code")).read_text()
+    assert "| source | cart_pole (pole mass 0.1), 100 episodes, q_lambda, gamma 1, lambda 0.95, episode end standard |" \
+        in text
+    assert (f"| target | cart_pole (pole mass 1), {EPISODES} episodes, q_lambda, gamma 0.99, lambda 0.95, "
+            "episode end authors_code |") in text
+
+
+def test_the_claims_table_script_puts_runs_side_by_side_and_reads_gzipped_episodes(tmp_path, capsys):
+    plain = _results_dir(tmp_path / "plain")
+    packed = _results_dir(tmp_path / "packed", "seed=1")
+    with (packed / "episodes.csv").open("rb") as src, gzip.open(packed / "episodes.csv.gz", "wb") as dst:
+        shutil.copyfileobj(src, dst)
+    (packed / "episodes.csv").unlink()
+    spec = importlib.util.spec_from_file_location("claims_table", CONFIGS.parent / "scripts" / "claims_table.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    module.main([f"a={plain}", f"b={packed}"])
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[:5] == ["| claim | a | b |", "|---|---|---|", "| 4 | holds | holds |", "| 5 | holds | holds |",
+                         "| 6 | does not hold | does not hold |"]
+    assert any(line.startswith("| 5 | b | first 10: PPR better than base | Student's t") for line in lines)

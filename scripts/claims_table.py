@@ -1,0 +1,75 @@
+"""Every claim of SPEC section 4, side by side over several finished results directories (markdown on stdout).
+
+    python scripts/claims_table.py standard=docs/experiments/mountain-car-100-trials-standard \
+        authors_code=docs/experiments/mountain-car-100-trials-authors_code
+
+Each argument is ``LABEL=DIR`` (or a bare ``DIR``, labelled by its name). Per claim the table gives each run's
+verdict; below it, every check of every claim with its statistic, p (the TOST p for a sameness check) and the
+plain Student's t p. Directories of different families may be mixed: a claim shows the runs that hold its data.
+``episodes.csv`` may be gzipped (``episodes.csv.gz``, as docs/experiments keeps it).
+"""
+from __future__ import annotations
+
+import argparse
+import gzip
+import shutil
+import tempfile
+from pathlib import Path
+
+from pts_torchrl.analysis.claims import CLAIMS, ClaimResult
+from pts_torchrl.analysis.report import evaluate_claim
+from pts_torchrl.analysis.results import read_episodes
+from pts_torchrl.config import load_config
+
+VERDICT = {True: "holds", False: "does not hold", None: "not evaluable"}
+
+
+def fmt(x: float) -> str:
+    return "-" if x != x else f"{x:.3g}"
+
+
+def outcomes(directory: Path) -> dict[int, ClaimResult]:
+    """The claims this run holds the data of, evaluated as its REPORT.md does."""
+    cfg = load_config(directory / "config.yaml")
+    csv = directory / "episodes.csv"
+    with tempfile.TemporaryDirectory() as tmp:
+        if not csv.is_file():
+            packed = directory / "episodes.csv.gz"
+            if not packed.is_file():
+                raise SystemExit(f"{directory} has neither episodes.csv nor episodes.csv.gz")
+            csv = Path(tmp) / "episodes.csv"
+            with gzip.open(packed, "rb") as src, csv.open("wb") as dst:
+                shutil.copyfileobj(src, dst)
+        table = read_episodes(csv)
+    results = {n: evaluate_claim(claim, table, cfg) for n, claim in CLAIMS.items()}
+    return {n: r for n, r in results.items() if isinstance(r, ClaimResult)}
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("runs", nargs="+", metavar="LABEL=DIR")
+    args = parser.parse_args(argv)
+    runs = {}
+    for item in args.runs:
+        label, _, path = item.rpartition("=") if "=" in item else (Path(item).name, "", item)
+        runs[label] = outcomes(Path(path))
+    labels = list(runs)
+    print("| claim | " + " | ".join(labels) + " |")
+    print("|---|" + "---|" * len(labels))
+    for n in CLAIMS:
+        if any(n in runs[label] for label in labels):
+            print(f"| {n} | " + " | ".join(VERDICT[runs[label][n].holds] if n in runs[label] else "-"
+                                            for label in labels) + " |")
+    print()
+    print("| claim | run | check | test | statistic | p | plain p | passed |")
+    print("|---|---|---|---|---|---|---|---|")
+    for n in CLAIMS:
+        for label in labels:
+            for check in runs[label][n].checks if n in runs[label] else ():
+                passed = {True: "yes", False: "no", None: "-"}[check.passed]
+                print(f"| {n} | {label} | {check.statement} | {check.test} | {fmt(check.statistic)} | {fmt(check.p)} "
+                      f"| {fmt(check.plain_p)} | {passed} |")
+
+
+if __name__ == "__main__":
+    main()
