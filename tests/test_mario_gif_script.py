@@ -4,11 +4,13 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
+import pytest
 from PIL import Image
 
 SCRIPT = Path(__file__).resolve().parent.parent / "scripts" / "mario_gif.py"
 
 
+@pytest.mark.slow  # CI: about 1.5 min (learns a Mario policy)
 def test_the_script_writes_an_animated_gif(tmp_path, capsys):
     spec = importlib.util.spec_from_file_location("mario_gif", SCRIPT)
     module = importlib.util.module_from_spec(spec)

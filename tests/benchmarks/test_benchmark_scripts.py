@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import torch
 
 BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
@@ -18,6 +19,7 @@ def run_json(script: str, *args: str) -> list[dict]:
     return [json.loads(line) for line in out.splitlines()]
 
 
+@pytest.mark.slow  # CI: about 2 min (compiles and times every case); the torch-path smoke test below stays
 def test_learners_script_measures_both_paths():
     rows = run_json("learners.py")
     assert {(row["case"], row["path"]) for row in rows} == {(c, p) for c in ("mc2d-qlambda", "mc3d-sarsa")
@@ -27,6 +29,7 @@ def test_learners_script_measures_both_paths():
         assert row["agent_steps_per_s"] > 0 and row["peak_rss_mb"] > 0
 
 
+@pytest.mark.slow  # CI: about 4 min (compiles and times every case)
 def test_throughput_script_measures_every_case_or_notes_a_skip_and_estimates_the_paper():
     rows = run_json("throughput.py")
     *cases, estimate = rows

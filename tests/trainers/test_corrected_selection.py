@@ -1,12 +1,14 @@
 """Corrected (Q + Phi) action selection: the torch path equals the fused path too."""
 from __future__ import annotations
 
+import pytest
 import torch
 
 from pts_torchrl.config import load_config
 from pts_torchrl.trainers.experiment import Experiment
 
 
+@pytest.mark.slow  # CI: about 1.5 min; test_option_space_equality covers corrected selection on both engines
 def test_corrected_selection_runs_identically_on_both_paths(tmp_path):
     torch.set_num_threads(1)
     texts = []

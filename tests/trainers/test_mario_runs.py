@@ -33,6 +33,7 @@ def run_experiment(cfg, out) -> str:
     return experiment.run().read_text()
 
 
+@pytest.mark.slow  # CI: about 45 s; test_option_space_equality covers every Mario option on both engines
 def test_fused_and_torch_paths_write_identical_mario_results(tmp_path):
     torch.set_num_threads(1)
     overrides = ["source.episodes=4", "transfer.source_episodes=[4]", "target.episodes=3",

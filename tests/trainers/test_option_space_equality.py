@@ -63,9 +63,19 @@ def source_weights(cfg, seed: int) -> torch.Tensor:
     return torch.randn(shape, generator=torch.Generator().manual_seed(seed), dtype=torch.float64).round(decimals=1)
 
 
-@pytest.mark.parametrize("family", sorted(TINY))
-@pytest.mark.parametrize("kind", ["q_lambda", "sarsa_lambda"])
-@pytest.mark.parametrize("episode_end", ["standard", "authors_code"])
+def _cases():
+    """Every family x learner x episode end; CI (``-m "not slow"``) runs the standard end everywhere but Mario's
+    SARSA(lambda) (Mario's learner is Q(lambda)), and ``authors_code`` on Cart Pole (the end's hand-computed tests,
+    tests/learners/test_episode_end.py, cover every family on both engines); the rest, 4 min, under ``-m slow``."""
+    for episode_end, kind, family in itertools.product(["standard", "authors_code"], ["q_lambda", "sarsa_lambda"],
+                                                       sorted(TINY)):
+        in_ci = (episode_end == "standard" and (family, kind) != ("mario.yaml", "sarsa_lambda")) or \
+            family == "cart_pole.yaml"
+        yield pytest.param(family, kind, episode_end, marks=() if in_ci else pytest.mark.slow,
+                           id=f"{episode_end}-{kind}-{family}")
+
+
+@pytest.mark.parametrize("family, kind, episode_end", list(_cases()))
 def test_every_option_gives_identical_episodes_and_weights_on_both_engines(family, kind, episode_end):
     torch.set_num_threads(1)
     source = source_weights(config(family, "torch", kind, False, False), 5)

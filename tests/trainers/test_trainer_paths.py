@@ -24,8 +24,9 @@ def run_experiment(cfg, out):
 
 
 @pytest.mark.parametrize("config, overrides", [
-    ("mountain_car.yaml", ["source.episodes=12", "transfer.source_episodes=[4, 12]", "target.episodes=3",
-                           "source.env.max_episode_steps=400", "target.env.max_episode_steps=300"]),
+    pytest.param("mountain_car.yaml", ["source.episodes=12", "transfer.source_episodes=[4, 12]", "target.episodes=3",
+                                       "source.env.max_episode_steps=400", "target.env.max_episode_steps=300"],
+                 marks=pytest.mark.slow),  # CI: about 1.5 min; the option-space test covers MC on both engines
     ("cart_pole.yaml", ["source.episodes=15", "transfer.source_episodes=[15]", "target.episodes=6",
                         "source.env.max_episode_steps=200", "target.env.max_episode_steps=200"]),
 ])

@@ -62,7 +62,8 @@ def run_trials(cfg, spec, first, n, source_weights=None):
 
 @pytest.mark.parametrize("backend", ["fused", "torch"])
 @pytest.mark.parametrize("config, overrides", [
-    ("mountain_car.yaml", ["source.env.max_episode_steps=300", "target.env.max_episode_steps=200"]),
+    pytest.param("mountain_car.yaml", ["source.env.max_episode_steps=300", "target.env.max_episode_steps=200"],
+                 marks=pytest.mark.slow),  # CI: about 50 s on the torch path; Cart Pole below stays
     ("cart_pole.yaml", ["source.env.max_episode_steps=150", "target.env.max_episode_steps=150"]),
 ])
 def test_one_batch_equals_its_blocks(backend, config, overrides):
