@@ -52,7 +52,8 @@ def main_job() -> None:
 
 
 def tests() -> None:
-    run(PYTHON, "-m", "pytest", "-m", "not slow", *sys.argv[2:])
+    workers = str(min(os.cpu_count() or 1, 4))  # pytest-xdist: the suite's tests in parallel, a Ray module on one
+    run(PYTHON, "-m", "pytest", "-m", "not slow", "-n", workers, "--dist", "loadgroup", *sys.argv[2:])
 
 
 TASKS = {"main": main_job, "test": tests, "setup": lambda: None}

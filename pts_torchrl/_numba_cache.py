@@ -1,18 +1,27 @@
-"""Numba's on-disk cache keyed on the whole source of the project's compiled code, not one file.
+"""Numba's on-disk cache keyed on the whole source of the project's compiled code, not one file, and shared by
+every copy of that source.
 
 Numba stamps a cached function with the content hash of *its own* file, but a compiled function
 carries the code of every helper it calls: with the default stamp, editing only
 ``kernels/traces.py`` kept the cached ``agent._run_trial`` alive and the old code ran. Here every
 function defined in :data:`SOURCES` (the ``kernels`` package, the Mario numba step, the Mountain Car
 parameter files) is stamped with one hash of all of them, so an edit anywhere recompiles everything
-that may include it. Import this module before any of those files' decorators run
-(``kernels/_jit.py`` and ``envs/mario/physics_numba.py`` do). Where numba lacks the cache-locator
-API, :data:`CACHE` is ``False`` and the functions compile per process.
+that may include it.
+
+The builds live in a directory named by that hash, not by the files' location: ``$NUMBA_CACHE_DIR`` when set,
+else the user's numba cache (``~/.cache/numba`` on Linux), else the package's own ``__pycache__``. A second clone,
+a worktree or a CI checkout of the same source loads the first one's builds instead of compiling again (minutes
+on two cores); a build unused for :data:`STALE_AFTER_DAYS` is removed. Import this module before any of
+those files' decorators run (``kernels/_jit.py`` and ``envs/mario/physics_numba.py`` do). Where numba lacks the
+cache-locator API, :data:`CACHE` is ``False`` and the functions compile per process.
 """
 from __future__ import annotations
 
 import functools
 import hashlib
+import os
+import shutil
+import time
 from pathlib import Path
 
 _ROOT = Path(__file__).resolve().parent
@@ -21,6 +30,9 @@ SOURCES: tuple[Path, ...] = (*sorted((_ROOT / "kernels").glob("*.py")), _ROOT / 
                              Path(__file__).resolve())
 """The files whose numba functions share one source stamp (with the env files whose ``*Params`` defaults the
 kernels compile in as constants)."""
+
+STALE_AFTER_DAYS = 30
+"""A build directory of another source stamp unused this long is removed when a new one is made."""
 
 
 def source_stamp(files: tuple[Path, ...] = SOURCES) -> str:
@@ -34,17 +46,51 @@ def source_stamp(files: tuple[Path, ...] = SOURCES) -> str:
 _stamp = functools.cache(source_stamp)
 
 
+def build_directory_name(stamp: str) -> str:
+    """The cache sub-directory of one source stamp and numba version: the same for every copy of the same source
+    (two numba versions would otherwise discard each other's index)."""
+    from numba import __version__
+    return f"pts_torchrl-{stamp[:20]}-numba{__version__}"
+
+
+def remove_stale_builds(base: Path, keep: str, days: float = STALE_AFTER_DAYS) -> list[Path]:
+    """Delete the build directories under ``base`` other than ``keep`` whose last use is ``days`` old; mark
+    ``keep`` used now. Returns what was removed."""
+    os.utime(base / keep)
+    cutoff = time.time() - days * 86400
+    stale = [path for path in base.glob("pts_torchrl-*") if path.name != keep
+             and path.is_dir() and path.stat().st_mtime < cutoff]
+    for path in stale:
+        shutil.rmtree(path, ignore_errors=True)
+    return stale
+
+
 class _WholeSourceStamp:
-    """Locator mixin: functions of :data:`SOURCES` only, stamped with :func:`source_stamp`."""
+    """Locator mixin: functions of :data:`SOURCES` only, stamped with :func:`source_stamp` and cached under
+    :func:`build_directory_name`, whatever directory the source sits in."""
 
     def get_source_stamp(self):
         return _stamp()
 
     @classmethod
+    def get_suitable_cache_subpath(cls, py_file):
+        return os.path.join(build_directory_name(_stamp()), Path(py_file).resolve().parent.relative_to(_ROOT.parent))
+
+    @classmethod
     def from_function(cls, py_func, py_file):
         if Path(py_file).resolve() not in SOURCES:
             return None
-        return super().from_function(py_func, py_file)
+        locator = super().from_function(py_func, py_file)
+        build = build_directory_name(_stamp())
+        shared = [path for path in Path(locator.get_cache_path()).parents if path.name == build] if locator else []
+        if shared:  # not the in-tree fallback
+            _tidy_once(shared[0].parent)
+        return locator
+
+
+@functools.cache
+def _tidy_once(base: Path) -> None:
+    remove_stale_builds(base, build_directory_name(_stamp()))
 
 
 def _install() -> bool:
@@ -54,8 +100,8 @@ def _install() -> bool:
         return False
     if not any(issubclass(c, _WholeSourceStamp) for c in CacheImpl._locator_classes):
         CacheImpl._locator_classes[:0] = [type(f"WholeSource{base.__name__}", (_WholeSourceStamp, base), {})
-                                          for base in (UserProvidedCacheLocator, InTreeCacheLocator,
-                                                       UserWideCacheLocator)]
+                                          for base in (UserProvidedCacheLocator, UserWideCacheLocator,
+                                                       InTreeCacheLocator)]
     return True
 
 

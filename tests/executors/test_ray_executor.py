@@ -18,6 +18,7 @@ from pts_torchrl.executors import schedule
 ray = pytest.importorskip("ray", reason="the Ray executor tests need the ray extra: pip install -e '.[test,ray]'")
 
 RAY = ["--executor", "ray", "--trials-per-task", "2"]
+pytestmark = pytest.mark.xdist_group("ray")  # under pytest-xdist, one worker runs the module: one local Ray
 
 
 @pytest.fixture(scope="module", autouse=True)

@@ -8,12 +8,13 @@ import os
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 from numba.core.registry import CPUDispatcher
 
 from pts_torchrl import _numba_cache
-from pts_torchrl._numba_cache import SOURCES, source_stamp
+from pts_torchrl._numba_cache import SOURCES, build_directory_name, remove_stale_builds, source_stamp
 from pts_torchrl.envs import MountainCarParams
 
 KERNELS = ("agent", "behaviour", "mario_agent", "mario_game", "physics", "step", "tiles", "traces")
@@ -57,31 +58,59 @@ from pts_torchrl.kernels._probe_caller import call
 from pts_torchrl.kernels.physics import MC2D, env_step
 s = np.array([-0.5, 0.0])
 env_step(MC2D, s, 2, np.zeros(0))
-print(json.dumps({"call": call(), "velocity": s[1]}))
+print(json.dumps({"call": call(), "velocity": s[1], "hits": sum(call.stats.cache_hits.values())}))
 """
 
 
-def test_an_edit_of_a_helper_or_a_params_default_recompiles_across_processes(tmp_path):
-    """End to end, in fresh processes sharing one cache: build, edit only a callee's file, run again.
-
-    With numba's own per-file stamp both edits leave the caller's cached build (the old code) in use.
-    """
-    package = tmp_path / "pts_torchrl"
+def copy_package(root: Path) -> Path:
+    """A copy of the package (with the probe's two kernel files) under ``root``, without its builds."""
+    package = root / "pts_torchrl"
     shutil.copytree(Path(_numba_cache.__file__).parent, package, ignore=shutil.ignore_patterns("__pycache__"))
     (package / "kernels" / "_probe_helper.py").write_text(PROBE_HELPER)
     (package / "kernels" / "_probe_caller.py").write_text(PROBE_CALLER)
-    env = {**os.environ, "PYTHONPATH": str(tmp_path), "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    return package
 
-    def probe() -> dict:
-        done = subprocess.run([sys.executable, "-c", PROBE], env=env, cwd=tmp_path, capture_output=True, text=True)
-        assert done.returncode == 0, done.stderr
-        return json.loads(done.stdout.splitlines()[-1])
 
+def run_probe(root: Path, cache: Path) -> dict:
+    """Run :data:`PROBE` in a fresh process importing the copy under ``root``, with numba's cache in ``cache``."""
+    env = {**os.environ, "PYTHONPATH": str(root), "NUMBA_CACHE_DIR": str(cache)}
+    done = subprocess.run([sys.executable, "-c", PROBE], env=env, cwd=root, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    return json.loads(done.stdout.splitlines()[-1])
+
+
+def test_a_copy_of_the_source_loads_the_builds_and_an_edit_of_a_helper_or_a_params_default_recompiles(tmp_path):
+    """End to end, in fresh processes sharing one cache: build, load from a second copy elsewhere (a clone, a
+    worktree, a CI checkout), then edit only a callee's file (and a params default) and run again.
+
+    With numba's own per-file stamp both edits leave the caller's cached build (the old code) in use; with its
+    own per-location directory the second copy compiles again.
+    """
+    package = copy_package(tmp_path / "first")
+    copy_package(tmp_path / "second")
+    cache = tmp_path / "cache"
     force = MountainCarParams().force
-    assert probe() == {"call": 1.5, "velocity": force - 0.0025 * math.cos(3 * -0.5)}
-    assert any((tmp_path / "cache").rglob("*physics*.nbi")) and any((tmp_path / "cache").rglob("*_probe_caller*.nbi"))
+    velocity = force - 0.0025 * math.cos(3 * -0.5)
+    assert run_probe(tmp_path / "first", cache) == {"call": 1.5, "velocity": velocity, "hits": 0}
+    assert any(cache.rglob("*physics*.nbi")) and any(cache.rglob("*_probe_caller*.nbi"))
+    assert run_probe(tmp_path / "second", cache) == {"call": 1.5, "velocity": velocity, "hits": 1}
     helper = package / "kernels" / "_probe_helper.py"
     helper.write_text(helper.read_text().replace("return 1.0", "return 2.0"))
     for params in (package / "envs" / "mountain_car.py", package / "envs" / "mountain_car_3d.py"):
         params.write_text(params.read_text().replace(f"force: float = {force!r}", "force: float = 0.002"))
-    assert probe() == {"call": 2.5, "velocity": 0.002 - 0.0025 * math.cos(3 * -0.5)}
+    edited = run_probe(tmp_path / "first", cache)
+    assert edited == {"call": 2.5, "velocity": 0.002 - 0.0025 * math.cos(3 * -0.5), "hits": 0}
+    assert len(list(cache.glob("pts_torchrl-*"))) == 2
+
+
+def test_builds_of_other_sources_unused_for_a_month_are_removed(tmp_path):
+    names = [build_directory_name(stamp) for stamp in ("a" * 64, "b" * 64, "c" * 64)]
+    for name, age_days in zip(names, (90, 90, 2)):
+        (tmp_path / name).mkdir()
+        then = time.time() - age_days * 86400
+        os.utime(tmp_path / name, (then, then))
+    (tmp_path / "unrelated").mkdir()
+    os.utime(tmp_path / "unrelated", (0, 0))
+    assert remove_stale_builds(tmp_path, keep=names[0]) == [tmp_path / names[1]]
+    assert sorted(path.name for path in tmp_path.iterdir()) == sorted([names[0], names[2], "unrelated"])
+    assert time.time() - (tmp_path / names[0]).stat().st_mtime < 3600  # the one in use is marked used
