@@ -11,14 +11,11 @@ plain Student's t p. Directories of different families may be mixed: a claim sho
 from __future__ import annotations
 
 import argparse
-import gzip
-import shutil
-import tempfile
 from pathlib import Path
 
 from pts_torchrl.analysis.claims import CLAIMS, ClaimResult
 from pts_torchrl.analysis.report import evaluate_claim
-from pts_torchrl.analysis.results import read_episodes
+from pts_torchrl.analysis.results import read_results_episodes
 from pts_torchrl.config import load_config
 
 VERDICT = {True: "holds", False: "does not hold", None: "not evaluable"}
@@ -31,16 +28,7 @@ def fmt(x: float) -> str:
 def outcomes(directory: Path) -> dict[int, ClaimResult]:
     """The claims this run holds the data of, evaluated as its REPORT.md does."""
     cfg = load_config(directory / "config.yaml")
-    csv = directory / "episodes.csv"
-    with tempfile.TemporaryDirectory() as tmp:
-        if not csv.is_file():
-            packed = directory / "episodes.csv.gz"
-            if not packed.is_file():
-                raise SystemExit(f"{directory} has neither episodes.csv nor episodes.csv.gz")
-            csv = Path(tmp) / "episodes.csv"
-            with gzip.open(packed, "rb") as src, csv.open("wb") as dst:
-                shutil.copyfileobj(src, dst)
-        table = read_episodes(csv)
+    table = read_results_episodes(directory)
     results = {n: evaluate_claim(claim, table, cfg) for n, claim in CLAIMS.items()}
     return {n: r for n, r in results.items() if isinstance(r, ClaimResult)}
 

@@ -17,6 +17,9 @@ from __future__ import annotations
 
 import csv
 import functools
+import gzip
+import shutil
+import tempfile
 import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -240,3 +243,17 @@ def read_episodes(path: str | Path) -> EpisodeTable:
         line = int(np.argmax(bad))
         _check_row(table.row(line), f"{path}:{line + 2}")
     return table
+
+
+def read_results_episodes(directory: str | Path) -> EpisodeTable:
+    """:func:`read_episodes` of a results directory's ``episodes.csv``, or of its gzipped ``episodes.csv.gz`` (as
+    docs/experiments keeps it)."""
+    directory = Path(directory)
+    plain, packed = directory / "episodes.csv", directory / "episodes.csv.gz"
+    if plain.is_file() or not packed.is_file():
+        return read_episodes(plain)
+    with tempfile.TemporaryDirectory() as tmp:
+        unpacked = Path(tmp) / "episodes.csv"
+        with gzip.open(packed, "rb") as src, unpacked.open("wb") as dst:
+            shutil.copyfileobj(src, dst)
+        return read_episodes(unpacked)

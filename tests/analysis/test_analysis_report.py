@@ -98,3 +98,20 @@ def test_the_claims_table_script_puts_runs_side_by_side_and_reads_gzipped_episod
     assert lines[:5] == ["| claim | a | b |", "|---|---|---|", "| 4 | holds | holds |", "| 5 | holds | holds |",
                          "| 6 | does not hold | does not hold |"]
     assert any(line.startswith("| 5 | b | first 10: PPR better than base | Student's t") for line in lines)
+
+
+def test_the_against_base_script_faces_each_target_method_with_the_other_runs_base(tmp_path, capsys):
+    runs, reference = _results_dir(tmp_path / "runs"), _results_dir(tmp_path / "reference")
+    spec = importlib.util.spec_from_file_location("against_base", CONFIGS.parent / "scripts" / "against_base.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    found = {(k, method, window): (mean, base, t, p) for k, method, window, mean, base, t, p
+             in module.rows(runs, reference)}
+    assert len(found) == 2 * 4 * 3
+    mean, base, t, p = found[(25, "pts", "area")]  # PTS's curve is base's + 300 steps, noise sd 10
+    assert abs(mean - 500) < 3 and abs(base - 200) < 3 and t > 50 and p < 1e-12
+    assert found[(25, "base", "area")][2:] == (0.0, 1.0)  # the same draws: base against itself
+    mean, base, _, p = found[(25, "ppr", "first 10")]  # PPR's jumpstart: 600 steps in episodes 1-10
+    assert abs(mean - 600) < 5 and abs(base - 200) < 5 and p < 1e-12
+    module.main([str(runs), str(reference)])
+    assert capsys.readouterr().out.splitlines()[2].startswith("| 25 | base | first 10 | ")
