@@ -19,9 +19,10 @@ from scipy import stats
 
 from pts_torchrl.analysis.figures import FAMILIES, family_of
 from pts_torchrl.analysis.results import read_results_episodes
+from pts_torchrl.analysis.stats import WINDOWS, window_values
 from pts_torchrl.config import load_config
 
-WINDOWS = {"first 10": slice(0, 10), "area": slice(None), "last 10%": None}
+LABELS = {"first10": "first 10", "area": "area", "last10pct": "last 10%"}
 
 
 def target_curves(directory: Path) -> dict[tuple[int, str], np.ndarray]:
@@ -40,11 +41,10 @@ def rows(runs: Path, reference: Path) -> list[tuple]:
         if (k, "base") not in theirs:
             raise SystemExit(f"{reference} has no base run after {k} source episodes to compare with")
         base = theirs[(k, "base")]
-        for name, window in WINDOWS.items():
-            window = window or slice(-max(1, curves.shape[1] // 10), None)
-            a, b = curves[:, window].mean(1), base[:, window].mean(1)
+        for window in WINDOWS:
+            a, b = window_values(curves, window), window_values(base, window)
             t, p = stats.ttest_ind(a, b, equal_var=False)
-            out.append((k, method, name, float(a.mean()), float(b.mean()), float(t), float(p)))
+            out.append((k, method, LABELS[window], float(a.mean()), float(b.mean()), float(t), float(p)))
     return out
 
 

@@ -17,6 +17,7 @@ __all__ = [
     "ClaimContext", "ClaimResult", "EpisodeRow", "EpisodeTable", "Equivalence", "Family", "FamilyInfo", "Metric",
     "Phase", "ResultsError", "StatRow", "TTest", "Window", "append_episodes", "confidence_band", "curve_rows",
     "episode_mean", "evaluate_claim", "family_of", "figure_filename", "figure_number", "figure_title",
-    "non_inferiority", "one_sample_t", "pairwise_stats", "plot_curves", "read_episodes", "read_results_episodes", "smooth", "student_t",
-    "tost", "window_values", "write_episodes", "write_figures", "write_report", "write_stats",
+    "non_inferiority", "one_sample_t", "pairwise_stats", "plot_curves", "read_episodes", "read_results_episodes",
+    "smooth", "student_t", "tost", "window_values", "write_episodes", "write_figures", "write_report",
+    "write_stats",
 ]

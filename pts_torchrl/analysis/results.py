@@ -250,7 +250,9 @@ def read_results_episodes(directory: str | Path) -> EpisodeTable:
     docs/experiments keeps it)."""
     directory = Path(directory)
     plain, packed = directory / "episodes.csv", directory / "episodes.csv.gz"
-    if plain.is_file() or not packed.is_file():
+    if not plain.is_file() and not packed.is_file():
+        raise ResultsError(f"{directory}: neither episodes.csv nor episodes.csv.gz (not a finished results directory?)")
+    if plain.is_file():
         return read_episodes(plain)
     with tempfile.TemporaryDirectory() as tmp:
         unpacked = Path(tmp) / "episodes.csv"

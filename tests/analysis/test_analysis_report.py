@@ -8,10 +8,11 @@ import shutil
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from pts_torchrl.analysis.claims import CLAIMS
 from pts_torchrl.analysis.report import evaluate_claim, write_report
-from pts_torchrl.analysis.results import EpisodeTable, curve_rows, write_episodes
+from pts_torchrl.analysis.results import EpisodeTable, ResultsError, curve_rows, read_results_episodes, write_episodes
 from pts_torchrl.config import dump_config, load_config
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
@@ -98,6 +99,8 @@ def test_the_claims_table_script_puts_runs_side_by_side_and_reads_gzipped_episod
     assert lines[:5] == ["| claim | a | b |", "|---|---|---|", "| 4 | holds | holds |", "| 5 | holds | holds |",
                          "| 6 | does not hold | does not hold |"]
     assert any(line.startswith("| 5 | b | first 10: PPR better than base | Student's t") for line in lines)
+    with pytest.raises(ResultsError, match="neither episodes.csv nor episodes.csv.gz"):
+        read_results_episodes(tmp_path)
 
 
 def test_the_against_base_script_faces_each_target_method_with_the_other_runs_base(tmp_path, capsys):
