@@ -14,15 +14,11 @@ import argparse
 from pathlib import Path
 
 from pts_torchrl.analysis.claims import CLAIMS, ClaimResult
-from pts_torchrl.analysis.report import evaluate_claim
+from pts_torchrl.analysis.report import evaluate_claim, format_number
 from pts_torchrl.analysis.results import read_results_episodes
 from pts_torchrl.config import load_config
 
 VERDICT = {True: "holds", False: "does not hold", None: "not evaluable"}
-
-
-def fmt(x: float) -> str:
-    return "-" if x != x else f"{x:.3g}"
 
 
 def outcomes(directory: Path) -> dict[int, ClaimResult]:
@@ -55,8 +51,8 @@ def main(argv: list[str] | None = None) -> None:
         for label in labels:
             for check in runs[label][n].checks if n in runs[label] else ():
                 passed = {True: "yes", False: "no", None: "-"}[check.passed]
-                print(f"| {n} | {label} | {check.statement} | {check.test} | {fmt(check.statistic)} | {fmt(check.p)} "
-                      f"| {fmt(check.plain_p)} | {passed} |")
+                numbers = " | ".join(format_number(x) for x in (check.statistic, check.p, check.plain_p))
+                print(f"| {n} | {label} | {check.statement} | {check.test} | {numbers} | {passed} |")
 
 
 if __name__ == "__main__":

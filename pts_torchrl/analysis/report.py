@@ -28,7 +28,8 @@ __all__ = ["evaluate_claim", "write_report"]
 _VERDICT = {True: "holds", False: "does not hold", None: "not evaluable"}
 
 
-def _fmt(x: float) -> str:
+def format_number(x: float) -> str:
+    """A statistic or p-value as REPORT.md prints it: four significant digits, ``-`` for NaN."""
     return "-" if math.isnan(x) else f"{x:.4g}"
 
 
@@ -92,8 +93,8 @@ def _claim_section(claim: Claim, outcome: ClaimResult | str, figures: dict[tuple
               "| check | test | statistic | p | plain Student's t p | passed |", "|---|---|---|---|---|---|"]
     for c in outcome.checks:
         passed = {True: "yes", False: "no", None: "not evaluable"}[c.passed]
-        lines.append(f"| {c.statement} | {c.test} | {_fmt(c.statistic)} | {_fmt(c.p)} | {_fmt(c.plain_p)} "
-                     f"| {passed} |")
+        numbers = " | ".join(format_number(x) for x in (c.statistic, c.p, c.plain_p))
+        lines.append(f"| {c.statement} | {c.test} | {numbers} | {passed} |")
     figure = figures.get((claim.phase, claim.source_episodes))
     if figure is not None:
         lines += ["", f"![{title}]({figure.name})"]

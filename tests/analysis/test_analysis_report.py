@@ -99,6 +99,10 @@ def test_the_claims_table_script_puts_runs_side_by_side_and_reads_gzipped_episod
     assert lines[:5] == ["| claim | a | b |", "|---|---|---|", "| 4 | holds | holds |", "| 5 | holds | holds |",
                          "| 6 | does not hold | does not hold |"]
     assert any(line.startswith("| 5 | b | first 10: PPR better than base | Student's t") for line in lines)
+    write_report(plain)  # the table's numbers are REPORT.md's, digit for digit
+    report_rows = {line for line in (plain / "REPORT.md").read_text().splitlines() if line.startswith("| first 10:")}
+    table_rows = {"|" + line.split("|", 3)[3] for line in lines if line.startswith("| 5 | a | first 10:")}
+    assert table_rows and table_rows <= report_rows
     with pytest.raises(ResultsError, match="neither episodes.csv nor episodes.csv.gz"):
         read_results_episodes(tmp_path)
 
