@@ -5,6 +5,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -79,3 +80,28 @@ def test_kill_9_at_any_moment_then_resume_gives_the_uninterrupted_results(tmp_pa
     assert not (interrupted / "episodes.csv").exists(), "the run finished before it could be killed"
     assert main(["resume", str(interrupted), "--quiet"]) == 0
     assert (interrupted / "episodes.csv").read_text() == (reference / "episodes.csv").read_text()
+
+
+def test_sigterm_saves_the_run_where_it_stopped_and_resume_gives_the_uninterrupted_results(tmp_path):
+    settings = ["--set", "trials=3", "--set", "source.episodes=30", "--set", "transfer.source_episodes=[30]",
+                "--set", "transfer.methods=[pts]", "--set", "target.episodes=100", "--set", "engine.chunk_steps=256"]
+    reference = tmp_path / "reference"
+    assert main(["run", "configs/mountain_car.yaml", *settings, "--quiet", "--out", str(reference)]) == 0
+    stopped = tmp_path / "stopped"
+    command = [sys.executable, "-m", "pts_torchrl", "run", "configs/mountain_car.yaml", *settings,
+               "--set", "checkpoint_every_s=3600", "--out", str(stopped)]  # no checkpoint but the one at the stop
+    process = subprocess.Popen(command, cwd=Path(__file__).resolve().parent.parent, stderr=subprocess.PIPE,
+                               env={**os.environ, "OMP_NUM_THREADS": "1"})
+    err = bytearray()
+    reader = threading.Thread(target=lambda: [err.extend(chunk) for chunk in iter(lambda: process.stderr.read1(), b"")])
+    reader.start()
+    while process.poll() is None and b"target-30-pts" not in err:
+        time.sleep(0.02)  # the progress bar names the target run once it is stepping
+    process.send_signal(signal.SIGTERM)
+    process.wait()
+    reader.join()
+    assert not (stopped / "episodes.csv").exists(), "the run finished before it could be stopped"
+    assert process.returncode == 143, err.decode(errors="replace")[-2000:]
+    assert (stopped / "checkpoint" / "target-30-pts.pt").exists()
+    assert main(["resume", str(stopped), "--quiet"]) == 0
+    assert (stopped / "episodes.csv").read_text() == (reference / "episodes.csv").read_text()

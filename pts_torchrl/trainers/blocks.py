@@ -18,6 +18,7 @@ import torch
 
 from pts_torchrl.config import ExperimentConfig
 from pts_torchrl.trainers.checkpoint import load_checkpoint
+from pts_torchrl.trainers.deferred_stop import DeferredStop
 from pts_torchrl.trainers.runs import RunSetup, RunSpec
 
 Progress = Callable[[str, int, int], None]
@@ -84,11 +85,16 @@ def block_setup(cfg: ExperimentConfig, block: Block, source_weights: torch.Tenso
 
 
 def drive(run, name: str, progress: Progress | None = None, save: Callable[[dict], None] | None = None,
-          every: float = 0.0) -> int:
+          every: float = 0.0, stop: DeferredStop | None = None) -> int:
     """Advance ``run`` to its end, reporting progress and passing its state to ``save`` every ``every`` s;
-    returns its agent-steps."""
+    returns its agent-steps. When ``stop`` holds a request (Ctrl-C, SIGTERM) at a step boundary of an
+    unfinished run, the state goes to ``save`` first, then the stop acts."""
     last_checkpoint, reported, total = time.monotonic(), run.episodes_done, 0
     while not run.finished:
+        if stop is not None and stop.requested:
+            if save is not None:
+                save(run.state_dict())
+            stop.stop()
         agent_steps = run.advance(min(every, 1.0) if every else 1.0)
         total += agent_steps
         if progress is not None:

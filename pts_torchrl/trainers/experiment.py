@@ -24,6 +24,7 @@ from pts_torchrl.config import ConfigError, ExperimentConfig, check_memory, conf
 from pts_torchrl.modules.artifact import load_source_policy, save_source_policy
 from pts_torchrl.trainers.blocks import Block, BlockResult, block_setup, drive
 from pts_torchrl.trainers.checkpoint import load_checkpoint, save_atomic
+from pts_torchrl.trainers.deferred_stop import DeferredStop
 from pts_torchrl.trainers.factories import make_source_policy
 from pts_torchrl.trainers.fused_run import FusedRun
 from pts_torchrl.trainers.results_dir import write_manifest
@@ -157,11 +158,12 @@ class Experiment:
         run = make_run(self.setup(spec))
         if self.checkpoint_path(spec).exists():
             run.load_state_dict(load_checkpoint(self.checkpoint_path(spec)))
-        drive(run, spec.name, self.progress, lambda state: self._save(state, self.checkpoint_path(spec)),
-              self.cfg.checkpoint_every_s)
-        steps, returns, weights = run.results()
-        self.save_run(spec, BlockResult(torch.from_numpy(steps), torch.from_numpy(returns), weights))
-        self.checkpoint_path(spec).unlink(missing_ok=True)
+        with DeferredStop() as stop:  # Ctrl-C or SIGTERM: a checkpoint at the next step boundary, then the stop
+            drive(run, spec.name, self.progress, lambda state: self._save(state, self.checkpoint_path(spec)),
+                  self.cfg.checkpoint_every_s, stop)
+            steps, returns, weights = run.results()
+            self.save_run(spec, BlockResult(torch.from_numpy(steps), torch.from_numpy(returns), weights))
+            self.checkpoint_path(spec).unlink(missing_ok=True)
 
     def save_run(self, spec: RunSpec, result: BlockResult) -> None:
         """Write a finished run to ``runs/`` (and a source run's policy to ``policies/``)."""
