@@ -62,10 +62,15 @@ def test_missing_files_and_directories_are_named(tmp_path, capsys):
     assert "episodes.csv" in capsys.readouterr().err
 
 
+def resumable(target_episodes: int) -> list[str]:
+    """One 30-episode source and its PTS target run, 3 trials, short fused chunks (many step boundaries)."""
+    return ["--set", "trials=3", "--set", "source.episodes=30", "--set", "transfer.source_episodes=[30]",
+            "--set", "transfer.methods=[pts]", "--set", f"target.episodes={target_episodes}",
+            "--set", "engine.chunk_steps=256"]
+
+
 def test_kill_9_at_any_moment_then_resume_gives_the_uninterrupted_results(tmp_path):
-    settings = ["--set", "trials=3", "--set", "source.episodes=30", "--set", "transfer.source_episodes=[30]",
-                "--set", "transfer.methods=[pts]", "--set", "target.episodes=25", "--set", "engine.chunk_steps=256",
-                "--quiet"]
+    settings = [*resumable(25), "--quiet"]
     reference = tmp_path / "reference"
     assert main(["run", "configs/mountain_car.yaml", *settings, "--out", str(reference)]) == 0
     interrupted = tmp_path / "interrupted"
@@ -83,8 +88,7 @@ def test_kill_9_at_any_moment_then_resume_gives_the_uninterrupted_results(tmp_pa
 
 
 def test_sigterm_saves_the_run_where_it_stopped_and_resume_gives_the_uninterrupted_results(tmp_path):
-    settings = ["--set", "trials=3", "--set", "source.episodes=30", "--set", "transfer.source_episodes=[30]",
-                "--set", "transfer.methods=[pts]", "--set", "target.episodes=100", "--set", "engine.chunk_steps=256"]
+    settings = resumable(100)  # no --quiet: the progress bar tells when the target run is stepping
     reference = tmp_path / "reference"
     assert main(["run", "configs/mountain_car.yaml", *settings, "--quiet", "--out", str(reference)]) == 0
     stopped = tmp_path / "stopped"

@@ -1,7 +1,6 @@
 """Ctrl-C and SIGTERM held until a step boundary, so an interrupted run saves where it stopped."""
 from __future__ import annotations
 
-import os
 import signal
 import threading
 
@@ -12,12 +11,12 @@ class DeferredStop:
     """Within the ``with`` block, SIGINT and SIGTERM are recorded instead of acted on.
 
     The loop inside looks at :attr:`requested` at its step boundaries, saves its state, and calls
-    :meth:`stop`, which acts as the signal would have outside the block: the handler installed before
-    (the command line's raises ``KeyboardInterrupt``), Python's ``KeyboardInterrupt`` for SIGINT, the
-    default action (the process ends) for SIGTERM. A request the loop has not acted on when the block
-    ends is acted on then. A second signal acts at once, for a user who will not wait for the save. A
-    signal that was ignored stays ignored. Outside the main thread (where Python cannot set handlers)
-    the block holds nothing.
+    :meth:`stop`, which restores the handlers of before the block and raises the signal again, so it
+    acts as it would have outside the block (the command line's handler and Python's SIGINT handler
+    raise ``KeyboardInterrupt``; an unhandled SIGTERM ends the process). A request the loop has not
+    acted on when the block ends is acted on then. A second signal acts at once, for a user who will
+    not wait for the save. A signal that was ignored stays ignored. Outside the main thread (where
+    Python cannot set handlers) the block holds nothing.
 
     Example:
         >>> with DeferredStop() as stop:
@@ -47,10 +46,9 @@ class DeferredStop:
     def stop(self) -> None:
         """Act on the held signal now (normally: raise ``KeyboardInterrupt``)."""
         signum, self.signum = self.signum, None
-        previous = dict(self._previous)
         self._restore()
         if signum is not None:
-            self._act(signum, previous.get(signum))
+            signal.raise_signal(signum)
 
     def _hold(self, signum: int, frame: object) -> None:
         if self.signum is not None:  # the second one
@@ -62,12 +60,3 @@ class DeferredStop:
         for signum, handler in self._previous.items():
             signal.signal(signum, handler if handler is not None else signal.SIG_DFL)
         self._previous = {}
-
-    @staticmethod
-    def _act(signum: int, handler: object) -> None:
-        if callable(handler):
-            handler(signum, None)
-        elif signum == signal.SIGINT:
-            raise KeyboardInterrupt
-        else:
-            os.kill(os.getpid(), signum)  # the default action, its handler restored
