@@ -31,7 +31,9 @@ class TDLambda(nn.Module):
 
     The traces are applied lazily (:class:`~pts_torchrl.learners.lazy_traces.LazyTraces`): per step the
     work is O(n_active x actions); ``q``'s reads see the pending updates, :meth:`flush` writes them into
-    ``q.weight`` once every trial's last step has ended (the online trainer does at a run's end).
+    ``q.weight`` once every trial's last step has ended (the online trainer does at a run's end). With float64
+    tables on the CPU a step is two compiled calls (``LazyTraces``' ``"kernels"`` backend, the fused engine's
+    trace functions); ``learner.traces.backend = "torch"`` runs torch operations instead, with the same bits.
 
     A truncated episode bootstraps from ``s'`` (pass ``terminated=False``, ``done=True``).
 
@@ -77,11 +79,8 @@ class TDLambda(nn.Module):
         """
         if active is None:
             active = torch.ones_like(done)
-        self.q.flat_index(features, action)  # the range check: no index reaches another trial
         weights = [self.q.weight]
-        self.traces.begin(active)
-        self.traces.visit(weights, features, action, active)
-        q_sa = self.traces.value(self.q.weight, 0, features, action).to(torch.float64)
+        q_sa = self._start(weights, features, action, active, True)
         standard = self.episode_end == "standard"
         discount = self.gamma * (~terminated | (not standard)).to(torch.float64)
         ending = done if standard else torch.zeros_like(done)
@@ -94,8 +93,7 @@ class TDLambda(nn.Module):
             delta = sarsa_td_error(q_sa, reward, discount, next_action_value, next_action)
             cut = ending
         delta = torch.where(active, delta, torch.zeros_like(delta))
-        self.traces.append(0, self.alpha * delta, active)
-        self.traces.end(weights, cut, active)
+        self.traces.finish(weights, (self.alpha * delta)[None], cut, active)
         return delta
 
     def end_episodes(self, features: torch.Tensor, action: torch.Tensor, shaping: torch.Tensor,
@@ -112,14 +110,22 @@ class TDLambda(nn.Module):
         trace after each update).
         """
         weights = [self.q.weight]
-        self.traces.begin(ended)
-        if self.episode_end == "mario_code":
-            self.traces.visit(weights, features, action, ended)
-        q_end = self.traces.value(self.q.weight, 0, features, action).to(torch.float64)
+        mario_code = self.episode_end == "mario_code"
+        q_end = self._start(weights, features, action, ended, mario_code)
         delta = torch.where(ended, shaping.to(torch.float64) - q_end, torch.zeros_like(q_end))
-        self.traces.append(0, self.alpha * delta, ended)
-        self.traces.end(weights, ended, ended)
+        self.traces.finish(weights, (self.alpha * delta)[None], ended, ended)
         return delta
+
+    def _start(self, weights, features, action, active, visit) -> torch.Tensor:
+        """The traces' :meth:`~LazyTraces.start`, after ``q``'s range check (no index reaches another trial), which
+        the compiled functions make themselves: on their refusal ``q`` names the problem."""
+        if not self.traces.uses_kernels(weights):
+            self.q.flat_index(features, action)
+        try:
+            return self.traces.start(weights, features, action, active, visit).to(torch.float64)
+        except RuntimeError:
+            self.q.flat_index(features, action)
+            raise
 
     def flush(self) -> None:
         """Write every pending update into ``q.weight`` and retire the visits (once nothing more runs)."""

@@ -1,6 +1,6 @@
 """Atomic, code-free, checksummed checkpoint and run files.
 
-``save_atomic`` writes ``{"format": "pts-torchrl.checkpoint", "version": 1, "sha256": digest, "payload": obj}``
+``save_atomic`` writes ``{"format": "pts-torchrl.checkpoint", "version": 2, "sha256": digest, "payload": obj}``
 with ``torch.save`` to a temporary file, fsyncs and renames it; ``load_checkpoint`` reads it back with
 ``weights_only=True`` (no code runs) and refuses it when the SHA-256 of the payload (tensors' dtype,
 shape and bytes, plain values by type and repr) differs from the recorded one, as the policy
@@ -16,7 +16,9 @@ from typing import Any
 import torch
 
 FORMAT = "pts-torchrl.checkpoint"
-VERSION = 1
+VERSION = 2
+"""2: the torch path's traces in the fused engine's layout (``LazyTraces``' buffers renamed); a version-1 file is
+refused by name, not loaded into the wrong buffers."""
 
 
 class CheckpointError(ValueError):

@@ -1,4 +1,5 @@
-"""LazyTraces (batched) against the scalar reference, bit for bit, and against dense traces."""
+"""LazyTraces (batched, both backends) against the scalar reference, bit for bit; the compiled backend's refusals
+and resume."""
 import random
 
 import pytest
@@ -8,12 +9,13 @@ from pts_torchrl.learners.lazy_traces import LazyTraces
 from lazy_reference import LazyTraces as ScalarLazyTraces
 
 
-def _random_run(seed, gamma_lambda, threshold, n_tables, n_steps=500, batch=3, n_features=30, n_active=5,
+def _random_run(seed, gamma_lambda, threshold, n_tables, backend, n_steps=500, batch=3, n_features=30, n_active=5,
                 n_actions=3):
     """Random visits (distinct features, arbitrary slots), coefficients, cuts, clears, idle trials and reads;
-    after every step the batched reads must equal the reference's exactly."""
+    after every step the batched reads must equal the reference's exactly. The torch backend steps with the
+    single operations, the compiled one with ``start`` / ``finish`` (whose read of ``Q(x, a)`` is checked too)."""
     rng = random.Random(seed)
-    lazy = LazyTraces(batch, n_actions, n_features, n_active, gamma_lambda, threshold, n_tables)
+    lazy = LazyTraces(batch, n_actions, n_features, n_active, gamma_lambda, threshold, n_tables, backend=backend)
     scalar = [ScalarLazyTraces(n_features, n_active, gamma_lambda, threshold, n_tables) for _ in range(batch)]
     start = [[[rng.uniform(-1, 1) for _ in range(n_features)] for _ in range(n_actions)] for _ in range(n_tables)]
     ref_w = [[[row[:] for row in start[k]] for k in range(n_tables)] for _ in range(batch)]
@@ -25,16 +27,22 @@ def _random_run(seed, gamma_lambda, threshold, n_tables, n_steps=500, batch=3, n
         c = torch.tensor([[rng.gauss(0, 1) * 0.1 for _ in range(batch)] for _ in range(n_tables)], dtype=torch.float64)
         cut = torch.tensor([rng.random() < 0.05 for _ in range(batch)])
         clear = torch.tensor([rng.random() < 0.01 for _ in range(batch)])
-        lazy.begin(active)
-        lazy.visit(w, x, a, active)
-        for k in range(n_tables):
-            lazy.append(k, c[k], active)
-        lazy.end(w, cut, active)
+        if backend == "torch":
+            lazy.begin(active)
+            lazy.visit(w, x, a, active)
+            for k in range(n_tables):
+                lazy.append(k, c[k], active)
+            lazy.end(w, cut, active)
+        else:
+            q_xa = lazy.start(w, x, a, active)
+            lazy.finish(w, c, cut, active)
         lazy.clear(clear)
         for b in range(batch):
             if active[b]:
                 scalar[b].begin()
                 scalar[b].visit(ref_w[b], x[b].tolist(), int(a[b]))
+                if backend == "kernels":
+                    assert q_xa[b].item() == scalar[b].value(ref_w[b][0], 0, x[b].tolist(), int(a[b]), scalar[b].now)
                 for k in range(n_tables):
                     scalar[b].append(k, float(c[k, b]))
                 scalar[b].end(ref_w[b], bool(cut[b]))
@@ -59,14 +67,61 @@ def _random_run(seed, gamma_lambda, threshold, n_tables, n_steps=500, batch=3, n
         assert exact[k].tolist() == [ref_w[b][k] for b in range(batch)]
 
 
+@pytest.mark.parametrize("backend", ["torch", "kernels"])
 @pytest.mark.parametrize("gamma_lambda, threshold, n_tables", [(0.95, 1e-3, 1), (0.95, 1e-3, 2), (0.45, 1e-3, 1),
                                                                (0.9, 1e-6, 2), (0.0, 1e-3, 1)])
-def test_lazy_traces_equal_the_scalar_reference_bit_for_bit(gamma_lambda, threshold, n_tables):
-    _random_run(0, gamma_lambda, threshold, n_tables)
+def test_lazy_traces_equal_the_scalar_reference_bit_for_bit(gamma_lambda, threshold, n_tables, backend):
+    _random_run(0, gamma_lambda, threshold, n_tables, backend)
 
 
-def test_lazy_traces_refuse_a_feature_twice_in_a_step():
-    lazy = LazyTraces(1, 2, 8, 3, 0.9)
+@pytest.mark.parametrize("backend", ["torch", "kernels"])
+def test_lazy_traces_refuse_a_feature_twice_in_a_step_and_change_nothing(backend):
+    lazy = LazyTraces(1, 2, 8, 3, 0.9, backend=backend)
     w = [torch.zeros(1, 2, 8, dtype=torch.float64)]
+    before = {name: tensor.clone() for name, tensor in lazy.state_dict().items()}
     with pytest.raises(ValueError, match="distinct"):
-        lazy.visit(w, torch.tensor([[1, 4, 1]]), torch.tensor([0]), torch.tensor([True]))
+        lazy.start(w, torch.tensor([[1, 4, 1]]), torch.tensor([0]), torch.tensor([True]))
+    assert all(torch.equal(before[name], tensor) for name, tensor in lazy.state_dict().items())
+
+
+def test_the_compiled_backend_refuses_out_of_range_indices_and_tables_it_cannot_take():
+    lazy = LazyTraces(2, 2, 8, 2, 0.9, backend="kernels")
+    w, on = [torch.zeros(2, 2, 8, dtype=torch.float64)], torch.tensor([True, True])
+    with pytest.raises(RuntimeError, match="out of range"):
+        lazy.start(w, torch.tensor([[1, 4], [0, 8]]), torch.tensor([0, 1]), on)
+    with pytest.raises(RuntimeError, match="out of range"):
+        lazy.start(w, torch.tensor([[1, 4], [0, 7]]), torch.tensor([0, 2]), on)
+    with pytest.raises(ValueError, match=r"features must be int64 \[B=2, n_active=2\]"):
+        lazy.values(w[0], 0, torch.tensor([[1, 4, 5], [0, 7, 6]]))
+    assert int(lazy.now.sum()) == 0 and torch.equal(w[0], torch.zeros(2, 2, 8, dtype=torch.float64))
+    with pytest.raises(ValueError, match="contiguous float64 tables on the CPU"):
+        lazy.values(torch.zeros(2, 2, 8), 0, torch.tensor([[1, 4], [0, 7]]))
+    assert not LazyTraces(2, 2, 8, 2, 0.9).uses_kernels([torch.zeros(2, 2, 8)])  # auto: float32 runs torch ops
+
+
+@pytest.mark.parametrize("assign", [False, True])
+def test_the_compiled_backend_resumes_from_a_state_dict_exactly(assign):
+    """Steps, a state_dict, a new LazyTraces loaded from it (copied into its buffers or adopting them), more steps:
+    equal to the uninterrupted traces bit for bit."""
+    rng = torch.Generator().manual_seed(3)
+    batch, n_features, n_active, on = 2, 12, 3, torch.tensor([True, True])
+
+    def steps(lazy, w, n):
+        for _ in range(n):
+            x = torch.stack([torch.randperm(n_features, generator=rng)[:n_active] for _ in range(batch)])
+            a = torch.randint(0, 2, (batch,), generator=rng)
+            lazy.start(w, x, a, on)
+            lazy.finish(w, torch.randn(1, batch, generator=rng, dtype=torch.float64),
+                        torch.rand(batch, generator=rng) < 0.1, on)
+
+    lazy, w = LazyTraces(batch, 2, n_features, n_active, 0.9), [torch.zeros(batch, 2, n_features, dtype=torch.float64)]
+    steps(lazy, w, 40)
+    state, saved, rng_state = {k: v.clone() for k, v in lazy.state_dict().items()}, w[0].clone(), rng.get_state()
+    steps(lazy, w, 40)
+    resumed = LazyTraces(batch, 2, n_features, n_active, 0.9)
+    resumed.values(saved, 0, torch.zeros(batch, n_active, dtype=torch.int64))  # its views exist before the load
+    resumed.load_state_dict(state, assign=assign)
+    rng.set_state(rng_state)
+    w2 = [saved]
+    steps(resumed, w2, 40)
+    assert torch.equal(resumed.materialize(w2)[0], lazy.materialize(w)[0])

@@ -39,11 +39,13 @@ def random_transitions(n, batch, n_tilings=3, tiles_per_tiling=6, n_actions=3, s
     )
 
 
+@pytest.mark.parametrize("backend", ["kernels", "torch"])
 @pytest.mark.parametrize("arbitrary_slots", [False, True])
 @pytest.mark.parametrize("algorithm", ["q_lambda", "sarsa_lambda"])
-def test_lazy_traces_equal_dense_traces_over_thousands_of_transitions(algorithm, arbitrary_slots):
+def test_lazy_traces_equal_dense_traces_over_thousands_of_transitions(algorithm, arbitrary_slots, backend):
     batch, steps = 3, 3000
     q, learner = make(batch, algorithm)
+    learner.traces.backend = backend
     dense = [DenseTDLambda(3, 18, -0.5, algorithm, 0.1 / 3, 0.95, 0.9, 1e-3) for _ in range(batch)]
     data = random_transitions(steps, batch, arbitrary_slots=arbitrary_slots)
     for t in range(steps):

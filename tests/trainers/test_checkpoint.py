@@ -37,7 +37,7 @@ def test_truncated_foreign_and_old_files_are_refused(tmp_path):
     with pytest.raises(CheckpointError, match="c.pt is damaged or not a pts-torchrl checkpoint"):
         load_checkpoint(path)
     torch.save({"steps": torch.zeros(2, 2)}, tmp_path / "old.pt")  # the format before checksums
-    with pytest.raises(CheckpointError, match="is not a version-1 pts-torchrl.checkpoint file"):
+    with pytest.raises(CheckpointError, match="is not a version-2 pts-torchrl.checkpoint file"):
         load_checkpoint(tmp_path / "old.pt")
     with pytest.raises(FileNotFoundError):
         load_checkpoint(tmp_path / "missing.pt")

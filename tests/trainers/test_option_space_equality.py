@@ -1,4 +1,5 @@
-"""Both engines are one agent over the whole option space: identical episodes and final Q and Phi, float64.
+"""Both engines are one agent over the whole option space: identical episodes and final Q and Phi, float64, with
+the torch path's traces on either backend (the compiled trace functions, torch operations).
 
 Every family x phase/method x learner x {dynamic, static} PTS x {Q, Q + Phi} selection x episode end
 (``standard``, ``authors_code``), with the PPR and initial-value overrides, at tiny sizes; the source
@@ -13,6 +14,7 @@ import pytest
 import torch
 
 from pts_torchrl.config import load_config
+from pts_torchrl.learners import LazyTraces
 from pts_torchrl.trainers.experiment import make_run
 from pts_torchrl.trainers.runs import RunSetup, RunSpec
 
@@ -49,8 +51,13 @@ def phi_weights(run) -> np.ndarray | None:
     return run.agent.exact_weights(run.state)[1] if run.state.phi.shape[-1] > 1 else None  # pending updates applied
 
 
-def run_to_end(setup: RunSetup):
+def run_to_end(setup: RunSetup, trace_backend: str = "auto"):
+    """``setup`` run to its end; on the torch path the traces on ``trace_backend`` (the compiled functions or
+    torch operations, :class:`~pts_torchrl.learners.LazyTraces`)."""
     run = make_run(setup)
+    for module in run.trainer.modules() if hasattr(run, "trainer") else ():
+        if isinstance(module, LazyTraces):
+            module.backend = trace_backend
     while not run.finished:
         run.advance(60.0)
     return run
@@ -83,21 +90,24 @@ def test_every_option_gives_identical_episodes_and_weights_on_both_engines(famil
     differ, lengths = [], set()
     for (phase, method, static, corrected), seed in zip(cases, itertools.count(11)):
         results = {}
-        for backend in ("torch", "fused"):
+        for path in ("torch", "torch-ops", "fused"):  # torch-ops: the torch path's traces as torch operations
+            backend, trace_backend = ("torch", "torch") if path == "torch-ops" else (path, "kernels")
             cfg = config(family, backend, kind, static, corrected, episode_end)
             task, learner = (cfg.source, cfg.source.learner) if phase == "source" else \
                 (cfg.target, cfg.target_learner(method))
             spec = RunSpec(phase, 4, method, seed, 3)
-            run = run_to_end(RunSetup(task, learner, spec, cfg, None if method == "base" else source))
+            run = run_to_end(RunSetup(task, learner, spec, cfg, None if method == "base" else source), trace_backend)
             steps, returns, q = run.results()
-            results[backend] = (np.asarray(steps), np.asarray(returns), q.numpy(), phi_weights(run))
+            results[path] = (np.asarray(steps), np.asarray(returns), q.numpy(), phi_weights(run))
         lengths.update(results["torch"][0].ravel().tolist())
-        (steps_t, returns_t, q_t, phi_t), (steps_f, returns_f, q_f, phi_f) = results["torch"], results["fused"]
-        same = (np.array_equal(steps_t, steps_f) and np.array_equal(returns_t, returns_f) and np.array_equal(q_t, q_f)
-                and (phi_t is None) == (phi_f is None) and (phi_t is None or np.array_equal(phi_t, phi_f)))
         expect_phi = method in ("pts", "pts+ppr") and not static
-        if not same or (phi_t is not None) != expect_phi:
-            differ.append((phase, method, f"static={static}", f"corrected={corrected}"))
+        for path in ("torch", "torch-ops"):
+            (steps_t, returns_t, q_t, phi_t), (steps_f, returns_f, q_f, phi_f) = results[path], results["fused"]
+            same = (np.array_equal(steps_t, steps_f) and np.array_equal(returns_t, returns_f)
+                    and np.array_equal(q_t, q_f) and (phi_t is None) == (phi_f is None)
+                    and (phi_t is None or np.array_equal(phi_t, phi_f)))
+            if not same or (phi_t is not None) != expect_phi:
+                differ.append((path, phase, method, f"static={static}", f"corrected={corrected}"))
     assert not differ, f"{family} {kind} {episode_end}: the engines differ for {differ}"
     if family != "mountain_car.yaml":  # Mountain Car needs thousands of steps to the goal: every episode is capped
         assert len(lengths) > 3  # episodes end at different steps (not all at the cap)
