@@ -81,14 +81,21 @@ class LazyTraces(nn.Module):
         return self.clock[:, 1]
 
     def uses_kernels(self, weights: Sequence[torch.Tensor]) -> bool:
-        """Whether ``backend`` runs the compiled trace functions for these tables (float64, CPU, contiguous)."""
+        """Whether ``backend`` runs the compiled trace functions for these tables (float64 ``[B, A, F]``, CPU,
+        contiguous)."""
         if self.backend == "torch" or self.clock.device.type != "cpu":
             return False
-        fits = all(w.dtype == torch.float64 and w.device.type == "cpu" and w.is_contiguous() for w in weights)
+        shape = (self.clock.shape[0], self.n_actions, self.n_features)
+        fits = all(w.dtype == torch.float64 and w.device.type == "cpu" and w.is_contiguous() and w.shape == shape
+                   for w in weights)
         if self.backend == "kernels" and not fits:
-            raise ValueError("LazyTraces(backend='kernels') needs contiguous float64 tables on the CPU; "
+            raise ValueError(f"LazyTraces(backend='kernels') needs contiguous float64 tables {list(shape)} on the CPU; "
                              "use backend='torch' or 'auto' for others")
         return fits
+
+    def _check_tables(self, weights: Sequence[torch.Tensor]) -> None:
+        if len(weights) != self.n_tables:
+            raise ValueError(f"LazyTraces: a step updates all {self.n_tables} tables, got {len(weights)}")
 
     def _arrays(self):
         """The buffers as the compiled functions' :class:`pts_torchrl.kernels.traces.LazyTraces` of numpy views
@@ -234,6 +241,7 @@ class LazyTraces(nn.Module):
               active: torch.Tensor, visit: bool = True) -> torch.Tensor:
         """A step's first half for the ``active`` trials: :meth:`begin`, with ``visit`` :meth:`visit` ``(x, a)``;
         returns table 0's ``Q(x, a)`` ``[B]`` after it (every trial reads)."""
+        self._check_tables(weights)
         if self.uses_kernels(weights):
             from pts_torchrl.kernels.trace_steps import start_step
 
@@ -250,6 +258,7 @@ class LazyTraces(nn.Module):
     def finish(self, weights: Sequence[torch.Tensor], coefficients: torch.Tensor, cut: torch.Tensor,
                active: torch.Tensor) -> None:
         """A step's second half: :meth:`append` table ``k``'s ``coefficients[k]`` ``[K, B]``, then :meth:`end`."""
+        self._check_tables(weights)
         if self.uses_kernels(weights):
             from pts_torchrl.kernels.trace_steps import finish_step
 
@@ -278,7 +287,7 @@ class LazyTraces(nn.Module):
         """The exact tables: each live visit's pending update added (copies, the state unchanged), or with
         ``in_place`` written into ``weights`` and retired (at a run's end, after every trial's last cut)."""
         out = list(weights) if in_place else [weight.clone() for weight in weights]
-        if self.uses_kernels(out):
+        if len(out) == self.n_tables and self.uses_kernels(out):  # fewer tables: the first ones, torch operations
             from pts_torchrl.kernels.traces import materialize_kernel
 
             arrays = [weight.numpy() for weight in out]

@@ -94,9 +94,13 @@ def test_the_compiled_backend_refuses_out_of_range_indices_and_tables_it_cannot_
     with pytest.raises(ValueError, match=r"features must be int64 \[B=2, n_active=2\]"):
         lazy.values(w[0], 0, torch.tensor([[1, 4, 5], [0, 7, 6]]))
     assert int(lazy.now.sum()) == 0 and torch.equal(w[0], torch.zeros(2, 2, 8, dtype=torch.float64))
-    with pytest.raises(ValueError, match="contiguous float64 tables on the CPU"):
+    with pytest.raises(ValueError, match=r"contiguous float64 tables \[2, 2, 8\] on the CPU"):
         lazy.values(torch.zeros(2, 2, 8), 0, torch.tensor([[1, 4], [0, 7]]))
+    with pytest.raises(ValueError, match=r"tables \[2, 2, 8\] on the CPU"):
+        lazy.values(torch.zeros(2, 2, 9, dtype=torch.float64), 0, torch.tensor([[1, 4], [0, 8]]))
     assert not LazyTraces(2, 2, 8, 2, 0.9).uses_kernels([torch.zeros(2, 2, 8)])  # auto: float32 runs torch ops
+    with pytest.raises(ValueError, match="a step updates all 2 tables, got 1"):
+        LazyTraces(2, 2, 8, 2, 0.9, n_tables=2).start(w, torch.tensor([[1, 4], [0, 7]]), torch.tensor([0, 1]), on)
 
 
 @pytest.mark.parametrize("assign", [False, True])
