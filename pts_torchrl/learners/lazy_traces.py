@@ -115,13 +115,15 @@ class LazyTraces(nn.Module):
                              f"{features.dtype} {list(features.shape)}")
         return features.contiguous().numpy()
 
-    def _trial_arrays(self, *per_trial: torch.Tensor) -> list:
-        """Per-trial inputs ``[B]`` for a compiled call."""
-        for tensor in per_trial:
-            if tensor.shape != (self.clock.shape[0],):
-                raise ValueError(f"LazyTraces: per-trial inputs must be [B={self.clock.shape[0]}], got "
+    def _trial_arrays(self, *per_trial: tuple[torch.Tensor, torch.dtype]) -> list:
+        """Per-trial inputs ``(tensor, dtype)``, each ``[B]`` of its dtype (actions int64, masks bool), for a
+        compiled call: the checks the torch operations make by failing."""
+        batch = self.clock.shape[0]
+        for tensor, dtype in per_trial:
+            if tensor.shape != (batch,) or tensor.dtype != dtype:
+                raise ValueError(f"LazyTraces: per-trial inputs must be {dtype} [B={batch}], got {tensor.dtype} "
                                  f"{list(tensor.shape)}")
-        return [tensor.contiguous().numpy() for tensor in per_trial]
+        return [tensor.contiguous().numpy() for tensor, _ in per_trial]
 
     def _visits(self, features: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Visit time (``-1``: none) and action of the live visits of ``features``, int64."""
@@ -176,7 +178,7 @@ class LazyTraces(nn.Module):
             from pts_torchrl.kernels.trace_steps import read_value
 
             out = torch.empty(weight.shape[0], dtype=torch.float64, device=weight.device)
-            (a,) = self._trial_arrays(action)
+            (a,) = self._trial_arrays((action, torch.int64))
             _refused(read_value(self._arrays(), weight.numpy(), k, self._features_array(features), a, out.numpy()))
             return out
         live, visit_action, pending = self._terms(weight, k, features, self.now if now is None else now)
@@ -247,7 +249,7 @@ class LazyTraces(nn.Module):
 
             out = torch.empty(features.shape[0], dtype=torch.float64, device=weights[0].device)
             w = [weight.numpy() for weight in weights]
-            a, on = self._trial_arrays(action, active)
+            a, on = self._trial_arrays((action, torch.int64), (active, torch.bool))
             _refused(start_step(self._arrays(), w[0], w[-1], self._features_array(features), a, on, visit, out.numpy()))
             return out
         self.begin(active)
@@ -266,7 +268,8 @@ class LazyTraces(nn.Module):
             if coefficients.shape != (self.n_tables, self.clock.shape[0]) or coefficients.dtype != torch.float64:
                 raise ValueError(f"LazyTraces: coefficients must be float64 [K={self.n_tables}, B], got "
                                  f"{coefficients.dtype} {list(coefficients.shape)}")
-            finish_step(self._arrays(), w[0], w[-1], coefficients.contiguous().numpy(), *self._trial_arrays(cut, active))
+            flags = self._trial_arrays((cut, torch.bool), (active, torch.bool))
+            finish_step(self._arrays(), w[0], w[-1], coefficients.contiguous().numpy(), *flags)
             return
         for k in range(self.n_tables):
             self.append(k, coefficients[k], active)

@@ -91,6 +91,10 @@ def test_the_compiled_backend_refuses_out_of_range_indices_and_tables_it_cannot_
         lazy.start(w, torch.tensor([[1, 4], [0, 8]]), torch.tensor([0, 1]), on)
     with pytest.raises(RuntimeError, match="out of range"):
         lazy.start(w, torch.tensor([[1, 4], [0, 7]]), torch.tensor([0, 2]), on)
+    with pytest.raises(ValueError, match=r"per-trial inputs must be torch.int64 \[B=2\], got torch.int32 \[2\]"):
+        lazy.start(w, torch.tensor([[1, 4], [0, 7]]), torch.tensor([0, 1], dtype=torch.int32), on)
+    with pytest.raises(ValueError, match=r"per-trial inputs must be torch.bool \[B=2\], got torch.int64 \[2\]"):
+        lazy.finish(w, torch.zeros(1, 2, dtype=torch.float64), torch.tensor([0, 1]), on)
     with pytest.raises(ValueError, match=r"features must be int64 \[B=2, n_active=2\]"):
         lazy.values(w[0], 0, torch.tensor([[1, 4, 5], [0, 7, 6]]))
     assert int(lazy.now.sum()) == 0 and torch.equal(w[0], torch.zeros(2, 2, 8, dtype=torch.float64))
