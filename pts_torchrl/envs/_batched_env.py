@@ -20,6 +20,7 @@ from torch import Tensor
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from pts_torchrl.backends import Backend, check_backend, runs_compiled
 from pts_torchrl.envs.trial_generators import TrialGenerators
 
 StartMode = Literal["fixed", "uniform"]
@@ -98,6 +99,8 @@ class BatchedClassicControlEnv(EnvBase):
         batch_size = check_batch_size(batch_size)
         super().__init__(device=device, batch_size=torch.Size(batch_size))
         self.params = params
+        self._kernel_env = None  # (params, kernel_env(self)) for the compiled physics
+        self.backend = "auto"
         self.dtype = dtype
         self.n_actions = n_actions
         self.max_episode_steps = max_episode_steps
@@ -144,8 +147,48 @@ class BatchedClassicControlEnv(EnvBase):
         """Start states ``[*B, d]`` for every copy, drawn from ``self._generator`` if random."""
 
     def physics(self, state: Tensor, action: Tensor) -> tuple[Tensor, Tensor, Tensor]:
-        """The pure dynamics without TensorDict overhead (for fast loops): ``(next_state, reward, terminated)``."""
+        """The pure dynamics without TensorDict overhead (for fast loops): ``(next_state, reward, terminated)``.
+
+        With :attr:`backend` ``"auto"`` (the default) float64 states on the CPU step in one compiled call, the
+        fused engine's physics (:mod:`pts_torchrl.kernels.module_rows`, the same bits); ``"torch"`` always runs
+        :meth:`_physics`'s torch operations. A subclass with its own :meth:`_physics` runs that.
+        """
+        if self.backend != "torch":
+            stepped = self._compiled_physics(state, action)
+            if stepped is not None:
+                return stepped
         return self._physics(state, action)
+
+    @property
+    def backend(self) -> Backend:
+        """``"auto"``, ``"torch"`` or ``"kernels"`` (:mod:`pts_torchrl.backends`): how :meth:`physics` steps."""
+        return self._backend
+
+    @backend.setter
+    def backend(self, value: Backend) -> None:
+        self._backend = check_backend(type(self).__name__, value)
+
+    def _compiled_physics(self, state: Tensor, action: Tensor) -> tuple[Tensor, Tensor, Tensor] | None:
+        """The compiled step of ``state`` ``[*B, d]``, or ``None`` where it does not apply (the torch operations
+        run: another dtype or device, other constants, an action out of range)."""
+        from pts_torchrl.kernels.module_rows import env_rows, kernel_env
+
+        if self._kernel_env is None or self._kernel_env[0] is not self.params:
+            self._kernel_env = self.params, kernel_env(self)
+        compiled = self._kernel_env[1]
+        fits = (compiled is not None and state.dtype == torch.float64 and state.device.type == "cpu"
+                and action.dtype == torch.int64 and action.device.type == "cpu" and action.shape == state.shape[:-1])
+        if not runs_compiled(type(self).__name__, self.backend, fits,
+                             "float64 states and int64 actions on the CPU, and the compiled constants"):
+            return None
+        states, actions = state.detach().reshape(-1, state.shape[-1]).contiguous(), action.reshape(-1).contiguous()
+        next_state = torch.empty_like(states)
+        reward = torch.empty(actions.shape, dtype=torch.float64, device="cpu")
+        terminated = torch.empty(actions.shape, dtype=torch.bool, device="cpu")
+        if env_rows(compiled[0], compiled[1], self.n_actions, states.numpy(), actions.numpy(), next_state.numpy(),
+                    reward.numpy(), terminated.numpy()):
+            return None
+        return next_state.reshape(state.shape), reward.reshape(action.shape), terminated.reshape(action.shape)
 
     def start_states(self, mask: Tensor | None = None) -> Tensor:
         """Fresh start states ``[*B, d]`` (random ones drawn from :attr:`generator`).
@@ -193,7 +236,7 @@ class BatchedClassicControlEnv(EnvBase):
         action, observation = tensordict.get("action"), tensordict.get("observation")
         self._check_action(action)
         self._check_observation(observation)
-        state, reward, terminated = self._physics(observation, action)
+        state, reward, terminated = self.physics(observation, action)
         step_count = tensordict.get("step_count") + 1
         terminated = terminated.unsqueeze(-1)
         if self.max_episode_steps is None:

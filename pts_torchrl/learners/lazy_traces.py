@@ -1,15 +1,14 @@
 """Lazily applied replacing traces (Singh & Sutton 1996), batched over trials: per-step work O(n_active x actions)."""
 from __future__ import annotations
 
-from typing import Literal, Sequence
+from typing import Sequence
 
 import torch
 from torch import nn
 
+from pts_torchrl.backends import Backend, check_backend, runs_compiled
 from pts_torchrl.learners.traces import powers, trace_length
 from pts_torchrl.learners.tiling_sum import tiling_sum
-
-Backend = Literal["auto", "torch", "kernels"]
 
 
 class LazyTraces(nn.Module):
@@ -45,8 +44,7 @@ class LazyTraces(nn.Module):
                  threshold: float = 1e-3, n_tables: int = 1, *, device: torch.device | str | None = None,
                  backend: Backend = "auto") -> None:
         super().__init__()
-        if backend not in ("auto", "torch", "kernels"):
-            raise ValueError(f"LazyTraces: unknown backend {backend!r}; use 'auto', 'torch' or 'kernels'")
+        check_backend("LazyTraces", backend)
         if n_actions > 127:
             raise ValueError(f"LazyTraces: at most 127 actions (vis_a is int8, as in the fused engine), got {n_actions}")
         self.length = length = trace_length(gamma_lambda, threshold)
@@ -83,15 +81,13 @@ class LazyTraces(nn.Module):
     def uses_kernels(self, weights: Sequence[torch.Tensor]) -> bool:
         """Whether ``backend`` runs the compiled trace functions for these tables (float64 ``[B, A, F]``, CPU,
         contiguous)."""
-        if self.backend == "torch" or self.clock.device.type != "cpu":
+        if self.backend == "torch":
             return False
         shape = (self.clock.shape[0], self.n_actions, self.n_features)
-        fits = all(w.dtype == torch.float64 and w.device.type == "cpu" and w.is_contiguous() and w.shape == shape
-                   for w in weights)
-        if self.backend == "kernels" and not fits:
-            raise ValueError(f"LazyTraces(backend='kernels') needs contiguous float64 tables {list(shape)} on the CPU; "
-                             "use backend='torch' or 'auto' for others")
-        return fits
+        fits = self.clock.device.type == "cpu" and all(
+            w.dtype == torch.float64 and w.device.type == "cpu" and w.is_contiguous() and w.shape == shape
+            for w in weights)
+        return runs_compiled("LazyTraces", self.backend, fits, f"contiguous float64 tables {list(shape)} on the CPU")
 
     def _check_tables(self, weights: Sequence[torch.Tensor]) -> None:
         if len(weights) != self.n_tables:

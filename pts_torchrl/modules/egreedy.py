@@ -8,6 +8,7 @@ from tensordict.utils import NestedKey
 from torchrl.data import Categorical, Composite, OneHot
 from torchrl.envs.utils import ExplorationType, exploration_type
 
+from pts_torchrl.backends import Backend, check_backend, runs_compiled
 from pts_torchrl.modules.draw_slots import N_DRAWS, U_ACTION, U_EXPLORE, U_TIE
 
 
@@ -40,16 +41,36 @@ def is_greedy(action_value: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
     return taken == action_value.max(-1).values
 
 
-def epsilon_greedy(action_value: torch.Tensor, draws: torch.Tensor, epsilon: float | torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+def epsilon_greedy(action_value: torch.Tensor, draws: torch.Tensor, epsilon: float | torch.Tensor,
+                   backend: Backend = "auto") -> tuple[torch.Tensor, torch.Tensor]:
     """Epsilon-greedy action and greedy flag from action values ``[B, A]`` and draws ``[B, N_DRAWS]``.
 
     With probability epsilon (``u_explore < epsilon``) the action is uniform, ``floor(u_action A)``;
-    otherwise greedy with uniform tie-breaking (Sutton & Barto 2018, section 2.2).
+    otherwise greedy with uniform tie-breaking (Sutton & Barto 2018, section 2.2). ``backend``
+    (:mod:`pts_torchrl.backends`): ``"auto"`` runs float64 CPU inputs as one compiled call, the fused engine's
+    epsilon-greedy (:mod:`pts_torchrl.kernels.module_rows`); values holding NaN take the torch operations.
     """
+    if backend != "torch" and runs_compiled("epsilon_greedy", check_backend("epsilon_greedy", backend),
+                                            _fits(action_value, draws, epsilon), "float values and float64 draws on the CPU"):
+        from pts_torchrl.kernels.module_rows import epsilon_greedy_rows
+
+        action = torch.empty(action_value.shape[0], dtype=torch.int64, device="cpu")
+        greedy = torch.empty(action_value.shape[0], dtype=torch.bool, device="cpu")
+        if not epsilon_greedy_rows(action_value.detach().to(torch.float64).numpy(), draws.numpy(),
+                                   float(epsilon), action.numpy(), greedy.numpy()):
+            return action, greedy
     n_actions = action_value.shape[-1]
     greedy, is_max = _greedy_choice(action_value, draws[:, U_TIE])
     action = torch.where(draws[:, U_EXPLORE] < epsilon, pick(draws[:, U_ACTION], n_actions), greedy)
     return action, is_max.gather(-1, action[:, None]).squeeze(-1)
+
+
+def _fits(action_value: torch.Tensor, draws: torch.Tensor, epsilon: float | torch.Tensor) -> bool:
+    """Whether the compiled epsilon-greedy takes these inputs: float32 or float64 ``[B, A]`` values (float32 widens
+    exactly, order and ties kept) and float64 draws on the CPU, one epsilon."""
+    return (action_value.dtype in (torch.float32, torch.float64) and draws.dtype == torch.float64 and action_value.device.type == draws.device.type == "cpu"
+            and action_value.ndim == 2 and draws.shape == (action_value.shape[0], N_DRAWS)
+            and (not isinstance(epsilon, torch.Tensor) or (epsilon.numel() == 1 and epsilon.device.type == "cpu")))
 
 
 def uniform_draws(n: int, generator: torch.Generator | None, device: torch.device) -> torch.Tensor:
@@ -68,12 +89,14 @@ class Exploration(TensorDictModuleBase):
     of Q (first maximiser), without exploration or reuse. Draws are read from ``draws_key`` when present
     (the paper path's shared draws) and otherwise made on the input's device. ``epsilon`` anneals
     linearly to ``eps_end`` over ``annealing_num_steps`` calls of :meth:`step`, as in ``EGreedyModule``.
+    ``backend`` is :func:`epsilon_greedy`'s (compiled on the CPU, or torch operations).
     Subclasses define ``select(action_value [N, A], observation [N, ...], draws [N, N_DRAWS])``.
     """
 
     def __init__(self, epsilon: float, eps_end: float | None, annealing_num_steps: int, spec, keys: dict,
-                 generator: torch.Generator | None, device, persistent: bool) -> None:
+                 generator: torch.Generator | None, device, persistent: bool, backend: Backend = "auto") -> None:
         super().__init__()
+        self.backend = check_backend(type(self).__name__, backend)
         for name, value in (("epsilon", epsilon), ("eps_end", epsilon if eps_end is None else eps_end)):
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"{type(self).__name__} {name} must lie in [0, 1], got {value}")
@@ -138,6 +161,7 @@ class EpsilonGreedy(Exploration):
         spec: the action spec (``OneHot`` or ``Categorical``, or a ``Composite`` holding ``action_key``).
         action_value_key, action_key, greedy_key, draws_key: tensordict keys.
         generator: the torch.Generator used when no draws are given. device: of the buffers.
+        backend: :func:`epsilon_greedy`'s (``"auto"``, ``"torch"`` or ``"kernels"``).
 
     Example:
         >>> import torch
@@ -161,15 +185,17 @@ class EpsilonGreedy(Exploration):
         draws_key: NestedKey = "draws",
         generator: torch.Generator | None = None,
         device: torch.device | str | None = None,
+        backend: Backend = "auto",
     ) -> None:
         keys = dict(action_value_key=action_value_key, action_key=action_key, greedy_key=greedy_key, draws_key=draws_key)
-        super().__init__(epsilon, eps_end, annealing_num_steps, spec, keys, generator, device, persistent=True)
+        super().__init__(epsilon, eps_end, annealing_num_steps, spec, keys, generator, device, persistent=True,
+                         backend=backend)
         self.in_keys = [action_value_key]
 
     def select(self, action_value: torch.Tensor, observation: torch.Tensor | None,
                draws: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Action and greedy flag ``[B]`` (the behaviour interface shared with :class:`PolicyReuse`)."""
-        return epsilon_greedy(action_value, draws, self.epsilon)
+        return epsilon_greedy(action_value, draws, self.epsilon, self.backend)
 
     def end_episodes(self, mask: torch.Tensor) -> None:
         """Nothing to anneal at an episode's end (epsilon is constant in the paper)."""

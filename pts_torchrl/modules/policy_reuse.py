@@ -5,6 +5,7 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 
+from pts_torchrl.backends import Backend
 from pts_torchrl.modules.draw_slots import U_CHI, U_REUSE, U_RHO, U_TIE
 from pts_torchrl.modules.egreedy import Exploration, epsilon_greedy, is_greedy
 from pts_torchrl.modules.mappings import InterTaskMapping
@@ -55,10 +56,12 @@ class PolicyReuse(Exploration):
         done_key: NestedKey = ("next", "done"),
         generator: torch.Generator | None = None,
         device: torch.device | str | None = None,
+        backend: Backend = "auto",
     ) -> None:
         keys = dict(action_value_key=action_value_key, observation_key=observation_key, action_key=action_key,
                     greedy_key=greedy_key, draws_key=draws_key)
-        super().__init__(epsilon, eps_end, annealing_num_steps, spec, keys, generator, device, persistent=False)
+        super().__init__(epsilon, eps_end, annealing_num_steps, spec, keys, generator, device, persistent=False,
+                         backend=backend)
         for name, value in (("psi", psi), ("decay", decay)):
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"PolicyReuse {name} must lie in [0, 1], got {value}")
@@ -83,7 +86,7 @@ class PolicyReuse(Exploration):
         if self.psi.ndim and self.psi.shape[0] != action_value.shape[0]:
             raise ValueError(f"PolicyReuse holds psi for {self.psi.shape[0]} trials, got a batch of "
                              f"{action_value.shape[0]}; leave batch_size=None for one psi shared by any batch")
-        action, _ = epsilon_greedy(action_value, draws, self.epsilon)
+        action, _ = epsilon_greedy(action_value, draws, self.epsilon, self.backend)
         reuse = draws[:, U_REUSE] < self.psi
         action = torch.where(reuse, self.reused_action(observation, draws), action)
         return action, is_greedy(action_value, action)

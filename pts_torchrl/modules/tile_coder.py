@@ -9,6 +9,8 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from tensordict.utils import NestedKey
 
+from pts_torchrl.backends import Backend, check_backend, runs_compiled
+
 OffsetKind = Literal["uniform", "asymmetric"]
 
 
@@ -65,6 +67,9 @@ class TileCoder(TensorDictModuleBase):
 
     Keyword Args:
         in_key: observation key. out_key: features key. device: of the buffers (as the observations).
+        backend: ``"auto"`` (default) computes the features of CPU observations in one compiled call, the fused
+            engine's tile coder (:mod:`pts_torchrl.kernels.module_rows`); ``"torch"``: torch operations
+            (:func:`tile_indices`, any device); ``"kernels"``: compiled only. The same integers either way.
 
     Example:
         >>> import torch
@@ -85,8 +90,10 @@ class TileCoder(TensorDictModuleBase):
         in_key: NestedKey = "observation",
         out_key: NestedKey = "features",
         device: torch.device | str | None = None,
+        backend: Backend = "auto",
     ) -> None:
         super().__init__()
+        self.backend = check_backend("TileCoder", backend)
         for name, size in (("n_tilings", n_tilings), ("tiles", tiles)):
             if isinstance(size, bool) or not isinstance(size, int) or size < 1:
                 raise ValueError(f"TileCoder: {name} must be an int >= 1, got {size!r}")
@@ -115,10 +122,31 @@ class TileCoder(TensorDictModuleBase):
             raise ValueError(
                 f"TileCoder expects observations of shape [B, {self.n_dims}], got {list(observation.shape)}"
             )
+        if self.backend != "torch" and runs_compiled("TileCoder", self.backend, self._fits(observation),
+                                                     "observations and buffers on the CPU"):
+            return self._compiled_indices(observation)
         # NaN would become index INT64_MIN (+-inf clip into the range); one reduction, exact check only if NaN
         if math.isnan(observation.sum().item()) and bool(torch.isnan(observation).any()):
-            raise ValueError(f"TileCoder: observation holds NaN (rows {torch.isnan(observation).any(-1).nonzero().flatten().tolist()[:8]})")
+            self._refuse_nan(observation)
         return tile_indices(observation, self.low, self.high, self.scale, self.offsets, self.tiles, self.strides, self.tiling_base)
+
+    def _fits(self, observation: torch.Tensor) -> bool:
+        return observation.device.type == "cpu" and self.low.device.type == "cpu" and observation.is_floating_point()
+
+    def _compiled_indices(self, observation: torch.Tensor) -> torch.Tensor:
+        from pts_torchrl.kernels.module_rows import tile_rows
+
+        states = observation.detach().to(torch.float64).contiguous()
+        out = torch.empty((states.shape[0], self.n_tilings), dtype=torch.int64, device="cpu")
+        if tile_rows(self.n_tilings, self.tiles, self.low.numpy(), self.high.numpy(), self.scale.numpy(),
+                     self.offsets.numpy(), states.numpy(), out.numpy()):
+            self._refuse_nan(observation)
+        return out
+
+    @staticmethod
+    def _refuse_nan(observation: torch.Tensor) -> None:
+        rows = torch.isnan(observation).any(-1).nonzero().flatten().tolist()[:8]
+        raise ValueError(f"TileCoder: observation holds NaN (rows {rows})")
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         tensordict.set(self.out_keys[0], self.indices(tensordict.get(self.in_keys[0])))

@@ -1,5 +1,5 @@
 """Both engines are one agent over the whole option space: identical episodes and final Q and Phi, float64, with
-the torch path's traces on either backend (the compiled trace functions, torch operations).
+the torch path on either backend (the compiled functions, torch operations everywhere).
 
 Every family x phase/method x learner x {dynamic, static} PTS x {Q, Q + Phi} selection x episode end
 (``standard``, ``authors_code``), with the PPR and initial-value overrides, at tiny sizes; the source
@@ -53,11 +53,17 @@ def phi_weights(run) -> np.ndarray | None:
 
 def run_to_end(setup: RunSetup, trace_backend: str = "auto"):
     """``setup`` run to its end; on the torch path the traces on ``trace_backend`` (the compiled functions or
-    torch operations, :class:`~pts_torchrl.learners.LazyTraces`)."""
+    torch operations, :class:`~pts_torchrl.learners.LazyTraces`), and with ``"torch"`` every other module too
+    (tile coder, epsilon-greedy, env physics: :mod:`pts_torchrl.backends`)."""
     run = make_run(setup)
-    for module in run.trainer.modules() if hasattr(run, "trainer") else ():
+    trainer = getattr(run, "trainer", None)
+    modules = [*trainer.modules(), getattr(trainer.task, "env", None), getattr(trainer.task, "encoder", None)] \
+        if trainer is not None else []
+    for module in modules:
         if isinstance(module, LazyTraces):
             module.backend = trace_backend
+        elif trace_backend == "torch" and hasattr(module, "backend"):
+            module.backend = "torch"
     while not run.finished:
         run.advance(60.0)
     return run
@@ -90,7 +96,7 @@ def test_every_option_gives_identical_episodes_and_weights_on_both_engines(famil
     differ, lengths = [], set()
     for (phase, method, static, corrected), seed in zip(cases, itertools.count(11)):
         results = {}
-        for path in ("torch", "torch-ops", "fused"):  # torch-ops: the torch path's traces as torch operations
+        for path in ("torch", "torch-ops", "fused"):  # torch-ops: the torch path as torch operations only
             backend, trace_backend = ("torch", "torch") if path == "torch-ops" else (path, "kernels")
             cfg = config(family, backend, kind, static, corrected, episode_end)
             task, learner = (cfg.source, cfg.source.learner) if phase == "source" else \
