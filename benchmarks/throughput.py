@@ -35,13 +35,16 @@ B = 2 in this one process (peak RSS then accumulates): the smoke test's setting.
 ``torch.cuda.max_memory_allocated``. The torch path's source tables (``--backend torch``, implied by a
 GPU) are learned untimed on the CPU fused path at B = min(B, 100) and repeated to B. A case whose Q
 (and Phi) tables would not fit in 90% of the free device memory is a skip note. ``--batches``
-replaces every case's batch sizes (not MushroomRL's).
+replaces every case's batch sizes (not MushroomRL's). ``--set KEY=VALUE ...`` overrides every case's config
+(the rows carry ``overrides``; no estimate or targets then): ``--set source.learner.lmbda=0`` measures the
+engine with one-step traces, the floor of what other trace schemes could reach.
 
     python benchmarks/throughput.py               # a table and the estimate
     python benchmarks/throughput.py --json        # one JSON object per line (the estimate last)
     python benchmarks/throughput.py --cases mc2d-qlambda mushroomrl-mc2d --seconds 5
     python benchmarks/throughput.py --rows rows.jsonl   # the estimate again from saved --json rows
     python benchmarks/throughput.py --device cuda --batches 100 10000 --json   # a GPU (docs/benchmarks.md)
+    python benchmarks/throughput.py --cases mc2d-qlambda --batches 100 --set source.learner.lmbda=0
 """
 from __future__ import annotations
 
@@ -115,9 +118,13 @@ CASE_RUNS = {"mc2d-qlambda": ("mountain_car.yaml", "source", "base"),
 """Each case's config, phase and method."""
 
 
+OVERRIDES: list[str] = []
+"""``--set`` config overrides applied to every case (``KEY=VALUE``, as ``pts-torchrl run --set``)."""
+
+
 def case_config(case: str, batch: int, device: str = "cpu", backend: str = "fused"):
-    """The paper-profile config of ``case`` at ``trials=batch`` on ``device`` and ``backend``."""
-    return config(CASE_RUNS[case][0], backend, batch, f"engine.device={device}")
+    """The paper-profile config of ``case`` at ``trials=batch`` on ``device`` and ``backend``, with :data:`OVERRIDES`."""
+    return config(CASE_RUNS[case][0], backend, batch, f"engine.device={device}", *OVERRIDES)
 
 
 def table_bytes(case: str, batch: int, device: str) -> int:
@@ -234,6 +241,8 @@ def run_one(case: str, batch: int, seconds: float, repeats: int, warmup: float, 
         (rates, cpu_rates), path = measure(run, seconds, repeats, warmup), "torch" if isinstance(run, TorchRun) else "fused"
     row = {"case": case, "batch": batch, "path": path, "agent_steps_per_s": round(statistics.median(rates)),
            "peak_rss_mb": peak_rss_mb(), "agent_steps_per_cpu_s": round(statistics.median(cpu_rates))}
+    if OVERRIDES:
+        row["overrides"] = list(OVERRIDES)
     if device != "cpu" and case != "mushroomrl-mc2d":
         row["device"] = torch.cuda.get_device_name(torch.device(device))
         row["peak_device_mb"] = round(torch.cuda.max_memory_allocated(torch.device(device)) / 2**20, 1)
@@ -332,8 +341,11 @@ def main() -> None:
     parser.add_argument("--device", default="cpu", help="cpu, cuda or cuda:N (a GPU implies --backend torch)")
     parser.add_argument("--backend", choices=["fused", "torch"], default="fused", help="the engine (default fused)")
     parser.add_argument("--batches", nargs="+", type=int, help="batch sizes for every case (default: each case's own)")
+    parser.add_argument("--set", nargs="+", default=[], metavar="KEY=VALUE", dest="overrides",
+                        help="config overrides for every case (e.g. source.learner.lmbda=0): rows only, no estimate")
     parser.add_argument("--one", nargs=2, metavar=("CASE", "B"), help=argparse.SUPPRESS)
     args = parser.parse_args()
+    OVERRIDES[:] = args.overrides
     timing = (args.seconds, args.repeats, args.warmup)
     if args.device != "cpu":
         if not torch.cuda.is_available():
@@ -357,13 +369,16 @@ def main() -> None:
                 found = [run_one(case, batch, 0.05, 1, 0.05, args.device, args.backend)]
             else:
                 common = ["--seconds", str(args.seconds), "--repeats", str(args.repeats), "--warmup", str(args.warmup),
-                          "--device", args.device, "--backend", args.backend]
+                          "--device", args.device, "--backend", args.backend] + \
+                         (["--set", *args.overrides] if args.overrides else [])
                 found = run_cases(__file__, [[case, str(batch), *common]])
             for row in found:
                 show(row, args.json)
             rows.extend(found)
             if args.quick:
                 break
+    if args.overrides:  # the estimate and the targets are the paper configs'
+        return
     est = paper_estimate(rows)
     est["targets"] = targets(rows, est)
     show_estimate(est, args.json)
