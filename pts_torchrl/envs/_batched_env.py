@@ -75,6 +75,9 @@ class BatchedClassicControlEnv(EnvBase):
         dtype: floating dtype of observations and rewards.
         start: ``"fixed"`` or ``"uniform"``.
         max_episode_steps: episode cap (a truncation); ``None`` for no cap.
+
+    :attr:`backend` (``"auto"`` by default) chooses how :meth:`physics` and ``step`` run the dynamics: the fused
+    engine's compiled physics for float64 states on the CPU, or :meth:`_physics`'s torch operations.
     """
 
     def __init__(

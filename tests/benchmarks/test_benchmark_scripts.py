@@ -62,3 +62,17 @@ def test_the_torch_paths_source_tables_are_learned_in_blocks_and_repeated(monkey
     assert torch.equal(table[0], table[2]) and torch.equal(table[0], table[4]) and torch.equal(table[1], table[3])
     assert not torch.equal(table[0], table[1])
     assert throughput.table_bytes("mc3d-sarsa-pts-ppr", 10, "cpu") == 2 * 10 * 5 * 14 * 11**4 * 8
+
+
+def test_throughput_script_applies_config_overrides_and_then_gives_no_estimate():
+    rows = run_json("throughput.py", "--cases", "mc2d-qlambda", "--set", "source.learner.lmbda=0")
+    assert len(rows) == 1 and rows[0]["case"] == "mc2d-qlambda" and rows[0]["agent_steps_per_s"] > 0
+    assert rows[0]["overrides"] == ["source.learner.lmbda=0"]
+
+
+def test_floors_script_times_the_draws_and_the_torch_paths_trace_calls():
+    draws, traces = run_json("floors.py")
+    assert draws["floor"] == "draws" and draws["ns_per_agent_step"] > 0 and draws["max_agent_steps_per_s_per_core"] > 0
+    assert traces["floor"] == "torch-traces" and traces["case"] == "mc2d-qlambda" and traces["batch"] == 2
+    assert set(traces["calls_us"]) == {"start_step", "read_values", "finish_step"}
+    assert 0 < traces["trace_calls_us"] <= traces["step_us_profiled"]
