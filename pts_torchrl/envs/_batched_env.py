@@ -173,7 +173,7 @@ class BatchedClassicControlEnv(EnvBase):
 
     def _compiled_physics(self, state: Tensor, action: Tensor) -> tuple[Tensor, Tensor, Tensor] | None:
         """The compiled step of ``state`` ``[*B, d]``, or ``None`` where it does not apply (the torch operations
-        run: another dtype or device, other constants, an action out of range)."""
+        run: another dtype or device, other constants, an action out of range, a state that is not finite)."""
         from pts_torchrl.kernels.module_rows import env_rows, kernel_env
 
         if self._kernel_env is None or self._kernel_env[0] is not self.params:

@@ -6,8 +6,9 @@ envs' ``physics`` (backend ``"auto"``, :mod:`pts_torchrl.backends`) call these o
 float64 inputs on the CPU: one compiled call per step instead of ten to twenty torch operations each, and the
 operations are the fused engine's own (:func:`~pts_torchrl.kernels.tiles.tile_features`,
 :func:`~pts_torchrl.kernels.behaviour.epsilon_greedy`, :func:`~pts_torchrl.kernels.physics.env_step`), so both give
-the same bits. An input the torch operations would treat otherwise (NaN, an action out of range) is refused
-before anything is written, and the caller runs the torch operations, which define what follows from it.
+the same bits. An input the torch operations would treat otherwise (NaN, a state that is not finite, an action
+out of range) is refused before anything is written, and the caller runs the torch operations, which define what
+follows from it.
 """
 from __future__ import annotations
 
@@ -22,8 +23,9 @@ from pts_torchrl.kernels.physics import _ENVS, env_params, env_step
 from pts_torchrl.kernels.tiles import TileParams, tile_features
 from pts_torchrl.modules.draw_slots import U_ACTION, U_EXPLORE, U_TIE
 
-HAS_NAN, OUT_OF_RANGE = 1, 2
-"""The answers that refuse an input (nothing was written): it holds NaN; an action is out of range."""
+HAS_NAN, OUT_OF_RANGE, NOT_FINITE = 1, 2, 3
+"""The answers that refuse an input (nothing was written): it holds NaN; an action is out of range; a state is
+not finite (the torch operations' ``clamp`` keeps NaN where the compiled ``min``/``max`` would not)."""
 
 
 @nb.njit(cache=CACHE)
@@ -33,6 +35,15 @@ def _has_nan(x):
             if math.isnan(x[b, j]):
                 return True
     return False
+
+
+@nb.njit(cache=CACHE)
+def _all_finite(x):
+    for b in range(x.shape[0]):
+        for j in range(x.shape[1]):
+            if not math.isfinite(x[b, j]):
+                return False
+    return True
 
 
 @nb.njit(cache=CACHE)
@@ -64,11 +75,13 @@ def epsilon_greedy_rows(q, draws, epsilon, action, greedy):
 def env_rows(env, p, n_actions, state, action, next_state, reward, terminated):
     """Per row ``b``: ``next_state[b]`` = ``state[b]`` (float64 ``[B, d]``) stepped by ``action[b]`` (in
     ``[0, n_actions)``) under the fused engine's physics of ``env`` (constants ``p``,
-    :func:`~pts_torchrl.kernels.physics.env_params`), with its reward and termination; 0, or :data:`OUT_OF_RANGE`
-    (nothing written)."""
+    :func:`~pts_torchrl.kernels.physics.env_params`), with its reward and termination; 0, :data:`OUT_OF_RANGE` or
+    :data:`NOT_FINITE` (nothing written)."""
     for b in range(action.shape[0]):
         if not 0 <= action[b] < n_actions:
             return OUT_OF_RANGE
+    if not _all_finite(state):
+        return NOT_FINITE
     for b in range(action.shape[0]):
         for j in range(state.shape[1]):
             next_state[b, j] = state[b, j]

@@ -68,8 +68,8 @@ def epsilon_greedy(action_value: torch.Tensor, draws: torch.Tensor, epsilon: flo
 def _fits(action_value: torch.Tensor, draws: torch.Tensor, epsilon: float | torch.Tensor) -> bool:
     """Whether the compiled epsilon-greedy takes these inputs: float32 or float64 ``[B, A]`` values (float32 widens
     exactly, order and ties kept) and float64 draws on the CPU, one epsilon."""
-    return (action_value.dtype in (torch.float32, torch.float64) and draws.dtype == torch.float64 and action_value.device.type == draws.device.type == "cpu"
-            and action_value.ndim == 2 and draws.shape == (action_value.shape[0], N_DRAWS)
+    return (action_value.dtype in (torch.float32, torch.float64) and draws.dtype == torch.float64
+            and action_value.device.type == draws.device.type == "cpu" and action_value.ndim == 2 and draws.shape == (action_value.shape[0], N_DRAWS)
             and (not isinstance(epsilon, torch.Tensor) or (epsilon.numel() == 1 and epsilon.device.type == "cpu")))
 
 

@@ -123,7 +123,7 @@ class TileCoder(TensorDictModuleBase):
                 f"TileCoder expects observations of shape [B, {self.n_dims}], got {list(observation.shape)}"
             )
         if self.backend != "torch" and runs_compiled("TileCoder", self.backend, self._fits(observation),
-                                                     "observations and buffers on the CPU"):
+                                                     "float observations and float64 buffers on the CPU"):
             return self._compiled_indices(observation)
         # NaN would become index INT64_MIN (+-inf clip into the range); one reduction, exact check only if NaN
         if math.isnan(observation.sum().item()) and bool(torch.isnan(observation).any()):
@@ -131,7 +131,8 @@ class TileCoder(TensorDictModuleBase):
         return tile_indices(observation, self.low, self.high, self.scale, self.offsets, self.tiles, self.strides, self.tiling_base)
 
     def _fits(self, observation: torch.Tensor) -> bool:
-        return observation.device.type == "cpu" and self.low.device.type == "cpu" and observation.is_floating_point()
+        return (observation.device.type == "cpu" and observation.is_floating_point() and self.low.device.type == "cpu"
+                and self.low.dtype == self.offsets.dtype == torch.float64)
 
     def _compiled_indices(self, observation: torch.Tensor) -> torch.Tensor:
         from pts_torchrl.kernels.module_rows import tile_rows

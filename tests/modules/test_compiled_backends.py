@@ -162,3 +162,18 @@ def test_env_physics_action_out_of_range_is_the_torch_operations_error():
         env.physics(torch.zeros(2, 4, dtype=torch.float64), torch.tensor([0, 2]))
     with pytest.raises(ValueError, match="CartPoleEnv: unknown backend"):
         env.backend = "gpu"
+
+
+def test_env_physics_of_states_that_are_not_finite_is_the_torch_operations():
+    env = MountainCar3DEnv(batch_size=3, dtype=torch.float64)
+    state = torch.tensor([[float("nan"), 0.0, -0.5, 0.0], [-0.5, float("inf"), -0.5, 0.0], [-0.5, 0.0, -0.5, 0.0]],
+                         dtype=torch.float64)
+    action = torch.tensor([1, 2, 3])
+    for backend in ("auto", "kernels"):
+        env.backend = backend
+        got = env.physics(state, action)
+        env.backend = "torch"
+        want = env.physics(state, action)
+        for a, b in zip(got, want):
+            assert torch.equal(a.nan_to_num(7.0), b.nan_to_num(7.0))
+    assert bool(torch.isnan(got[0][0, 0]))  # torch's clamp keeps NaN (the compiled min/max would not)
