@@ -34,7 +34,7 @@ class LazyTraces(nn.Module):
     are public too. Trials outside ``active`` do nothing. The buffers are the persisted state (raw weights plus
     this state resume exactly); :meth:`materialize` gives exact weights.
 
-    ``backend``: ``"kernels"`` runs :meth:`start`, :meth:`finish`, :meth:`values` and :meth:`materialize` as the
+    ``backend``: ``"kernels"`` runs :meth:`start`, :meth:`finish`, the reads and :meth:`materialize` as the
     fused engine's compiled trace functions on the tensors' memory (``kernels/trace_steps.py``: a few calls per
     step instead of hundreds of torch operations), for float64 tables on the CPU; ``"torch"`` runs torch
     operations (any device); ``"auto"`` picks ``"kernels"`` where it applies. Both give the same bits.

@@ -47,8 +47,9 @@ def epsilon_greedy(action_value: torch.Tensor, draws: torch.Tensor, epsilon: flo
 
     With probability epsilon (``u_explore < epsilon``) the action is uniform, ``floor(u_action A)``;
     otherwise greedy with uniform tie-breaking (Sutton & Barto 2018, section 2.2). ``backend``
-    (:mod:`pts_torchrl.backends`): ``"auto"`` runs float64 CPU inputs as one compiled call, the fused engine's
-    epsilon-greedy (:mod:`pts_torchrl.kernels.module_rows`); values holding NaN take the torch operations.
+    (:mod:`pts_torchrl.backends`): ``"auto"`` runs CPU inputs (float32 or float64 values, float64 draws) as one
+    compiled call, the fused engine's epsilon-greedy (:mod:`pts_torchrl.kernels.module_rows`); values holding NaN
+    take the torch operations.
     """
     if backend != "torch" and runs_compiled("epsilon_greedy", check_backend("epsilon_greedy", backend),
                                             _fits(action_value, draws, epsilon), "float values and float64 draws on the CPU"):
