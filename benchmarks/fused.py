@@ -30,7 +30,8 @@ import numpy as np
 import torch
 
 from pts_torchrl.envs import CartPoleParams
-from pts_torchrl.kernels import FusedAgent, kernel_mapping, make_tiles
+from pts_torchrl.kernels import FusedAgent, make_tiles
+from pts_torchrl.modules.mappings import kernel_mapping
 from pts_torchrl.modules import identity_mapping, mountain_car_3d_to_2d
 
 HEAVY_CART_POLE = CartPoleParams(pole_mass=1.0)

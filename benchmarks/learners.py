@@ -9,8 +9,8 @@ make B agent-steps. Cases (built from ``configs/mountain_car.yaml``, paper profi
 - ``mc3d-sarsa``: the target phase with method ``base``, Mountain Car 3D, SARSA(lambda), 14 tilings
   of 10^4, at B = 100.
 
-Paths: ``fused`` (:class:`~pts_torchrl.trainers.fused_run.FusedRun`, numba kernels) and ``torch``
-(:class:`~pts_torchrl.trainers.runs.TorchRun`: ``OnlineTrainer`` over the TensorDict modules). Both
+Paths: ``fused`` (:class:`~pts_torchrl.experiments.fused_run.FusedRun`, numba kernels) and ``torch``
+(:class:`~pts_torchrl.experiments.runs.TorchRun`: ``OnlineTrainer`` over the TensorDict modules). Both
 run the same agent (tests/trainers/test_trainer_paths.py). A run is timed through its ``advance`` (what
 ``pts-torchrl run`` calls) after a warm-up span; the number is the median of ``--repeats`` spans. Each
 (case, path, B) runs in its own process, so ``peak_rss_mb`` is that case's own peak (the process's

@@ -24,7 +24,7 @@ profile, ``trials=B``, the config's engine ``fused``):
 A number is the median of ``--repeats`` timed spans of the run's ``advance`` (``Core.learn`` for
 MushroomRL) after a warm-up span; ``agent_steps_per_cpu_s`` divides by the process's CPU time (all threads)
 instead, steadier on a shared machine. Then an estimate of ``pts-torchrl reproduce all --profile paper``:
-every run of each family's plan (``pts_torchrl.trainers.experiment.plan_runs``) times ``trials``
+every run of each family's plan (``pts_torchrl.experiments.experiment.plan_runs``) times ``trials``
 times its episodes times the run's mean episode length (``MEAN_EPISODE_STEPS``), divided by the measured
 rate of the case that runs that kind of run (see ``RATE_OF``), and issue 6's targets, met or not.
 Rows carry ``path``: ``fused``, ``torch`` or ``mushroom-rl``. ``--quick`` runs tiny spans at
@@ -55,8 +55,8 @@ import time
 
 import torch
 
-from pts_torchrl.trainers.factories import DTYPES, make_encoder, make_env
-from pts_torchrl.trainers.runs import TorchRun
+from pts_torchrl.experiments.factories import DTYPES, make_encoder, make_env
+from pts_torchrl.experiments.runs import TorchRun
 
 from _common import CONFIGS, build_run, config, learned_source, machine, measure, peak_rss_mb, run_cases
 
@@ -251,7 +251,7 @@ def run_one(case: str, batch: int, seconds: float, repeats: int, warmup: float, 
 
 def expected_agent_steps(family: str, cfg) -> dict[str, float]:
     """Agent-steps of every run of a family's paper plan, summed per phase (``KeyError`` for a run with no mean)."""
-    from pts_torchrl.trainers.experiment import plan_runs
+    from pts_torchrl.experiments.experiment import plan_runs
 
     total = {"source": 0.0, "target": 0.0}
     for spec in plan_runs(cfg):

@@ -118,7 +118,7 @@ class _Where:
 
 def _run_config(path: Path, args, where: _Where) -> Path:
     from pts_torchrl.config import load_config
-    from pts_torchrl.trainers.experiment import Experiment
+    from pts_torchrl.experiments.experiment import Experiment
     from pts_torchrl.trainers.results_dir import FreshResults
 
     cfg = load_config(path, args.profile, args.overrides)
@@ -137,7 +137,7 @@ def _run_config(path: Path, args, where: _Where) -> Path:
 
 def _resume(out: Path, args, where: _Where) -> None:
     from pts_torchrl.config import config_to_dict, load_config
-    from pts_torchrl.trainers.experiment import Experiment
+    from pts_torchrl.experiments.experiment import Experiment
     from pts_torchrl.trainers.results_dir import DirectoryLock, read_manifest, verify_config
 
     read_manifest(out)
@@ -234,7 +234,7 @@ def _sweep(args, where: _Where) -> None:
 
 
 def _check_executor(args) -> None:
-    from pts_torchrl.trainers.blocks import check_trials_per_task
+    from pts_torchrl.experiments.blocks import check_trials_per_task
 
     check_trials_per_task(args.trials_per_task)
     if args.address is not None and args.executor != "ray":

@@ -17,7 +17,7 @@ import math
 def trace_length(gamma_lambda: float, threshold: float, max_length: int = 10_000) -> int:
     """``L``: the number of updates one visit receives, ``1 + max{k : (gamma lambda)^k >= threshold}``.
 
-    Same as pts_torchrl.learners.traces.trace_length (pow computed by repeated multiplication).
+    Same as pts_torchrl.facts.traces.trace_length (pow computed by repeated multiplication).
     """
     length, value = 1, gamma_lambda
     while value >= threshold and length < max_length:

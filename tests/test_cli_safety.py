@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from pts_torchrl.cli import main
-from pts_torchrl.trainers.experiment import Experiment
+from pts_torchrl.experiments.experiment import Experiment
 
 ROOT = Path(__file__).resolve().parent.parent
 TINY = ["--set", "trials=2", "--set", "source.episodes=2", "--set", "transfer.source_episodes=[2]",

@@ -228,7 +228,7 @@ class ExperimentConfig:
         experiment: family name, written in the results' ``experiment`` column.
         profile: the profile applied when the file was resolved (a record; ``None`` for none).
         seed: base seed; each run uses ``s = derived_seed(seed, label)`` (learner draws from ``s``,
-            environment from ``s + 1``; ``trainers/experiment.py``).
+            environment from ``s + 1``; ``experiments/experiment.py``).
         trials: independent trials B per curve.
         checkpoint_every_s: wall-clock seconds between checkpoints; 0 disables checkpoints.
         engine: how trials are run.

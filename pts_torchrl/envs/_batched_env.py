@@ -14,14 +14,15 @@ import abc
 from collections.abc import Sequence
 from typing import Literal, get_args
 
+import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
 from torch import Tensor
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from pts_torchrl.backends import Backend, check_backend, runs_compiled
 from pts_torchrl.envs.trial_generators import TrialGenerators
+from pts_torchrl.kernels import Backend, check_backend, runs_compiled
 
 StartMode = Literal["fixed", "uniform"]
 """How an episode starts: the paper's ``"fixed"`` start state, or ``"uniform"`` random starts."""
@@ -102,7 +103,7 @@ class BatchedClassicControlEnv(EnvBase):
         batch_size = check_batch_size(batch_size)
         super().__init__(device=device, batch_size=torch.Size(batch_size))
         self.params = params
-        self._kernel_env = None  # (params, kernel_env(self)) for the compiled physics
+        self._kernel_env = None  # (params, self._compiled_twin()) for the compiled physics
         self.backend = "auto"
         self.dtype = dtype
         self.n_actions = n_actions
@@ -164,20 +165,34 @@ class BatchedClassicControlEnv(EnvBase):
 
     @property
     def backend(self) -> Backend:
-        """``"auto"``, ``"torch"`` or ``"kernels"`` (:mod:`pts_torchrl.backends`): how :meth:`physics` steps."""
+        """``"auto"``, ``"torch"`` or ``"kernels"`` (:mod:`pts_torchrl.kernels.backends`): how :meth:`physics` steps."""
         return self._backend
 
     @backend.setter
     def backend(self, value: Backend) -> None:
         self._backend = check_backend(type(self).__name__, value)
 
+    def _compiled_twin(self) -> tuple[int, np.ndarray] | None:
+        """The compiled physics id (``PHYSICS_ID``, :mod:`pts_torchrl.facts.envs`) and constants of this env, or
+        ``None`` where the compiled physics is not this env's: no id, a subclass with its own :meth:`_physics`, or
+        Mountain Car constants other than the compiled ones."""
+        from pts_torchrl.kernels import env_params
+
+        owner = next((cls for cls in type(self).__mro__ if "PHYSICS_ID" in vars(cls)), None)
+        if owner is None or type(self)._physics is not owner._physics:
+            return None
+        try:
+            return owner.PHYSICS_ID, env_params(owner.PHYSICS_ID, self.params)
+        except (TypeError, ValueError):
+            return None
+
     def _compiled_physics(self, state: Tensor, action: Tensor) -> tuple[Tensor, Tensor, Tensor] | None:
         """The compiled step of ``state`` ``[*B, d]``, or ``None`` where it does not apply (the torch operations
         run: another dtype or device, other constants, an action out of range, a state that is not finite)."""
-        from pts_torchrl.kernels.module_rows import env_rows, kernel_env
+        from pts_torchrl.kernels import env_rows
 
         if self._kernel_env is None or self._kernel_env[0] is not self.params:
-            self._kernel_env = self.params, kernel_env(self)
+            self._kernel_env = self.params, self._compiled_twin()
         compiled = self._kernel_env[1]
         fits = (compiled is not None and state.dtype == torch.float64 and state.device.type == "cpu"
                 and action.dtype == torch.int64 and action.device.type == "cpu" and action.shape == state.shape[:-1])

@@ -13,7 +13,6 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import NamedTuple
 
 import torch
@@ -22,22 +21,9 @@ from torch import Tensor
 from pts_torchrl.envs import _libm
 from pts_torchrl.envs._batched_env import BatchedClassicControlEnv, StartMode, check_start
 from pts_torchrl.envs.trial_generators import uniform
+from pts_torchrl.facts.envs import CART_POLE
+from pts_torchrl.facts.cart_pole import EPISODE_CAP, N_ACTIONS, OBSERVATION_DIMS, CartPoleParams
 
-
-@dataclass(frozen=True)
-class CartPoleParams:
-    """Constants of Cart Pole (Barto, Sutton & Anderson 1983); ``pole_mass=1.0`` is Heavy Cart Pole."""
-
-    gravity: float = 9.8
-    cart_mass: float = 1.0
-    pole_mass: float = 0.1
-    half_length: float = 0.5
-    force_mag: float = 10.0
-    tau: float = 0.02
-    max_speed: float = 6.0
-    x_threshold: float = 2.4
-    theta_threshold: float = 12 * 2 * math.pi / 360
-    uniform_start_range: float = 0.05
 
 
 class _Constants(NamedTuple):
@@ -179,9 +165,10 @@ class CartPoleEnv(BatchedClassicControlEnv):
         True
     """
 
-    N_ACTIONS = 2
-    OBSERVATION_DIMS = 4
-    EPISODE_CAP = 1000
+    N_ACTIONS = N_ACTIONS
+    OBSERVATION_DIMS = OBSERVATION_DIMS
+    EPISODE_CAP = EPISODE_CAP
+    PHYSICS_ID = CART_POLE
     """Facts read by the config, the memory estimate and the fused engine (``envs/registry.py``)."""
 
     def __init__(

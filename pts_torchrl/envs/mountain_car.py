@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import torch
 from torch import Tensor
@@ -18,21 +17,9 @@ from torch import Tensor
 from pts_torchrl.envs import _libm
 from pts_torchrl.envs._batched_env import BatchedClassicControlEnv, StartMode, check_start
 from pts_torchrl.envs.trial_generators import uniform
+from pts_torchrl.facts.envs import MC2D
+from pts_torchrl.facts.mountain_car import EPISODE_CAP, N_ACTIONS, OBSERVATION_DIMS, MountainCarParams
 
-
-@dataclass(frozen=True)
-class MountainCarParams:
-    """Constants of Mountain Car (Sutton & Barto 1998); the defaults are the paper's."""
-
-    min_position: float = -1.2
-    max_position: float = 0.6
-    max_speed: float = 0.07
-    goal_position: float = 0.5
-    force: float = 0.001
-    gravity: float = 0.0025
-    start_position: float = -0.5
-    uniform_start_low: float = -0.6
-    uniform_start_high: float = -0.4
 
 
 @functools.cache
@@ -133,9 +120,10 @@ class MountainCarEnv(BatchedClassicControlEnv):
         torch.Size([4, 10, 2])
     """
 
-    N_ACTIONS = 3
-    OBSERVATION_DIMS = 2
-    EPISODE_CAP = 5000
+    N_ACTIONS = N_ACTIONS
+    OBSERVATION_DIMS = OBSERVATION_DIMS
+    EPISODE_CAP = EPISODE_CAP
+    PHYSICS_ID = MC2D
     """Facts read by the config, the memory estimate and the fused engine (``envs/registry.py``)."""
 
     def __init__(

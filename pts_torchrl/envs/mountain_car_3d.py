@@ -9,9 +9,7 @@ following the 2D Mountain Car law with its own position, and must reach the corn
 from __future__ import annotations
 
 import functools
-import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import torch
 from torch import Tensor
@@ -19,22 +17,9 @@ from torch import Tensor
 from pts_torchrl.envs import _libm
 from pts_torchrl.envs._batched_env import BatchedClassicControlEnv, StartMode, check_start
 from pts_torchrl.envs.trial_generators import uniform
+from pts_torchrl.facts.envs import MC3D
+from pts_torchrl.facts.mountain_car_3d import EPISODE_CAP, N_ACTIONS, OBSERVATION_DIMS, MountainCar3DParams
 
-
-@dataclass(frozen=True)
-class MountainCar3DParams:
-    """Constants of Mountain Car 3D (Taylor, Kuhlmann & Stone 2008); the defaults are the paper's."""
-
-    min_position: float = -1.2
-    max_position: float = 0.6
-    max_speed: float = 0.07
-    goal_position: float = 0.5
-    force: float = 0.001
-    gravity: float = 0.0025
-    start_position: float = -math.pi / 6
-    start_offset_range: float = 0.005
-    uniform_start_low: float = -1.2
-    uniform_start_high: float = 0.4
 
 
 @functools.cache
@@ -160,9 +145,10 @@ class MountainCar3DEnv(BatchedClassicControlEnv):
 
     start_offset: Tensor
 
-    N_ACTIONS = 5
-    OBSERVATION_DIMS = 4
-    EPISODE_CAP = 4000
+    N_ACTIONS = N_ACTIONS
+    OBSERVATION_DIMS = OBSERVATION_DIMS
+    EPISODE_CAP = EPISODE_CAP
+    PHYSICS_ID = MC3D
     """Facts read by the config, the memory estimate and the fused engine (``envs/registry.py``)."""
 
     def __init__(

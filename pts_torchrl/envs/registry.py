@@ -1,10 +1,11 @@
-"""The environments by their config name: where code outside the envs reads their facts.
+"""The environments by their config name: where code above the envs finds their classes and facts.
 
-Each env class states its own facts: ``N_ACTIONS``, ``OBSERVATION_DIMS`` (the length of the observation
-the features read; Mario's is one tabular state index), ``EPISODE_CAP`` (its default episode cap) and
-its ``*Params`` dataclass. This table names the envs, the fused kernel each runs on and the envs each
-inter-task mapping connects; config validation, the memory estimate, the fused runs and the kernels'
-parameter builders read it. Adding an env touches its own file and this one (and its kernel, if it has
+Each env class states its facts, taken from its file in :mod:`pts_torchrl.facts`: ``N_ACTIONS``,
+``OBSERVATION_DIMS`` (the length of the observation the features read; Mario's is one tabular state index),
+``EPISODE_CAP`` (its default episode cap), its ``*Params`` dataclass and, for classic control, ``PHYSICS_ID``
+(its compiled physics). This table names the envs, the fused kernel each runs on and the envs each inter-task
+mapping connects; config validation, the memory estimate and the fused runs read it (the kernels read
+:mod:`pts_torchrl.facts` only). Adding an env touches its own file and this one (and its kernel, if it has
 one; the config's ``EnvName`` lists it, a test checks that against :data:`ENVS`).
 
 >>> ENVS["mountain_car_3d"].N_ACTIONS, ENVS["mountain_car_3d"].EPISODE_CAP, FUSED_KERNELS["mountain_car_3d"]

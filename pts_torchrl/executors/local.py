@@ -1,9 +1,9 @@
 """The ``local`` executor: every run in this process, one after the other (no Ray needed)."""
 from __future__ import annotations
 
-from pts_torchrl.trainers.blocks import run_block
+from pts_torchrl.experiments.blocks import run_block
 from pts_torchrl.executors.schedule import Schedule
-from pts_torchrl.trainers.experiment import Experiment
+from pts_torchrl.experiments.experiment import Experiment
 
 
 class LocalExecutor:

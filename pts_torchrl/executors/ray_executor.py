@@ -1,6 +1,6 @@
 """The ``ray`` executor: blocks of runs as Ray tasks, on a local Ray or a cluster (``--address``).
 
-A task is one block of a run's trials (:mod:`pts_torchrl.trainers.blocks`); target tasks start once
+A task is one block of a run's trials (:mod:`pts_torchrl.experiments.blocks`); target tasks start once
 their source run is assembled and its policy written, and receive the source weights through Ray's
 object store, so workers need no shared file system. The driver writes every finished block to
 ``runs/blocks/`` (a killed driver loses no finished task: ``resume`` re-uses them) and assembles each
@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import os
 
-from pts_torchrl.trainers.blocks import Block, BlockResult, run_block
+from pts_torchrl.experiments.blocks import Block, BlockResult, run_block
 from pts_torchrl.executors.schedule import Schedule
-from pts_torchrl.trainers.experiment import Experiment
+from pts_torchrl.experiments.experiment import Experiment
 
 MAX_RETRIES = 3
 

@@ -11,9 +11,9 @@ from dataclasses import dataclass, field
 
 import torch
 
-from pts_torchrl.trainers.blocks import Block, BlockResult, concatenate, split
-from pts_torchrl.trainers.experiment import Experiment
-from pts_torchrl.trainers.runs import RunSpec
+from pts_torchrl.experiments.blocks import Block, BlockResult, concatenate, split
+from pts_torchrl.experiments.experiment import Experiment
+from pts_torchrl.experiments.runs import RunSpec
 
 
 @dataclass

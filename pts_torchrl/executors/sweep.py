@@ -20,7 +20,7 @@ from pathlib import Path
 import yaml
 
 from pts_torchrl.config import ConfigError, ExperimentConfig, load_config
-from pts_torchrl.trainers.experiment import Experiment
+from pts_torchrl.experiments.experiment import Experiment
 from pts_torchrl.trainers.results_dir import LOCK, DirectoryLock, ResultsDirError, is_results_dir
 
 _SAFE = re.compile(r"[^A-Za-z0-9._=+-]+")

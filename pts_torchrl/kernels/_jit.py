@@ -4,14 +4,14 @@ Numba reference-counts every array a compiled function receives (NRT incref/decr
 and a helper that takes a tuple of arrays pays that on every call: for the tile coder about 60% of its
 time. Helpers that allocate nothing are compiled without NRT (numba's ``_nrt=False`` target option),
 which drops the counting; where a numba version lacks the option they fall back to plain ``njit``.
-The cache is keyed on the whole kernel source (:mod:`pts_torchrl._numba_cache`).
+The cache is keyed on the whole kernel source (:mod:`pts_torchrl.kernels._numba_cache`).
 """
 from __future__ import annotations
 
 import numba as nb
 from numba.core.cpu import CPUTargetOptions
 
-from pts_torchrl._numba_cache import CACHE
+from pts_torchrl.kernels._numba_cache import CACHE
 
 _OPTIONS = {"cache": CACHE, "_nrt": False} if hasattr(CPUTargetOptions, "_nrt") else {"cache": CACHE}
 

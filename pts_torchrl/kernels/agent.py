@@ -31,7 +31,7 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from pts_torchrl._numba_cache import CACHE
+from pts_torchrl.kernels._numba_cache import CACHE
 from pts_torchrl.kernels._jit import leaf
 from pts_torchrl.kernels.behaviour import SourceParams, behave, max_value, r_pi_all
 from pts_torchrl.kernels.physics import env_step
@@ -40,7 +40,7 @@ from pts_torchrl.kernels.step import (
 )
 from pts_torchrl.kernels.tiles import TileParams, tile_features
 from pts_torchrl.kernels.traces import NOW, LazyTraces, trial_traces, values
-from pts_torchrl.modules.draw_slots import NEXT, RESET
+from pts_torchrl.facts.draw_slots import NEXT, RESET
 
 class EnvParams(NamedTuple):
     env: int  # physics.MC2D | MC3D | CART_POLE

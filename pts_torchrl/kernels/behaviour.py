@@ -1,6 +1,6 @@
 """Linear values, epsilon-greedy, source policy, R_pi and PPR for one trial (numba scalars).
 
-Draw slots: :mod:`pts_torchrl.modules.draw_slots` (``u_reuse``, ``u_chi``, ``u_rho``, ``u_explore``,
+Draw slots: :mod:`pts_torchrl.facts.draw_slots` (``u_reuse``, ``u_chi``, ``u_rho``, ``u_explore``,
 ``u_action``, ``u_tie``).
 
 - epsilon-greedy: ``u_explore < epsilon`` -> ``floor(u_action A)``; else the ``floor(u_tie n_ties)``-th
@@ -20,7 +20,7 @@ import numpy as np
 
 from pts_torchrl.kernels._jit import leaf
 from pts_torchrl.kernels.tiles import TileParams, tile_features
-from pts_torchrl.modules.draw_slots import N_DRAWS, U_ACTION, U_CHI, U_EXPLORE, U_REUSE, U_RHO, U_TIE  # noqa: F401
+from pts_torchrl.facts.draw_slots import N_DRAWS, U_ACTION, U_CHI, U_EXPLORE, U_REUSE, U_RHO, U_TIE  # noqa: F401
 
 
 

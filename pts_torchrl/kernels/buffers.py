@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from pts_torchrl.kernels.traces import LazyTraces, materialize_kernel, ring_length
-from pts_torchrl.learners.traces import powers, trace_length
+from pts_torchrl.facts.traces import powers, trace_length
 
 MAX_CLOCK = np.iinfo(np.int32).max
 """The steps a trial's traces can count (``vis_t`` is int32)."""

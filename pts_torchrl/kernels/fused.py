@@ -27,12 +27,13 @@ from typing import Literal
 
 import numpy as np
 
-from pts_torchrl.envs.mountain_car import MountainCarParams
-from pts_torchrl.envs.mountain_car_3d import MountainCar3DParams
+from pts_torchrl.facts.draw_slots import N_DRAWS
+from pts_torchrl.facts.mappings import Mapping, identity_tables
+from pts_torchrl.facts.mountain_car import MountainCarParams
+from pts_torchrl.facts.mountain_car_3d import MountainCar3DParams
 from pts_torchrl.kernels.agent import EnvParams, LearnerParams, ShapingParams, initial_action_kernel, run_chunk_kernel
 from pts_torchrl.kernels.behaviour import SourceParams
 from pts_torchrl.kernels.buffers import allocate_traces, as_draws, check_outputs, check_traces, exact_tables, expect
-from pts_torchrl.kernels.mappings import Mapping, kernel_mapping
 from pts_torchrl.kernels.physics import CART_POLE, EPISODE_CAP, MC2D, MC3D, N_ACTIONS, STATE_DIM, env_params
 from pts_torchrl.kernels.step import (
     EPISODE_END_STANDARD, SHAPING_DYNAMIC, SHAPING_NONE, SHAPING_STATE, SHAPING_STATIC, episode_end_id,
@@ -41,8 +42,6 @@ from pts_torchrl.kernels.step import (
 from pts_torchrl.kernels.tiles import TileParams, make_tiles
 from pts_torchrl.kernels.traces import LazyTraces
 from pts_torchrl.kernels.value_checks import check_state_values
-from pts_torchrl.modules.mappings import identity_mapping
-from pts_torchrl.modules.draw_slots import N_DRAWS
 
 EnvName = Literal["mc2d", "mc3d", "cart_pole"]
 Algorithm = Literal["q_lambda", "sarsa_lambda"]
@@ -184,7 +183,7 @@ class FusedAgent:
                 raise ValueError(f"source_weights must be [B, A_src, {source_tiles.n_features}]")
             source = SourceParams(source_weights, source_tiles, *mapping)
         else:
-            m = kernel_mapping(identity_mapping(N_ACTIONS[eid]), 1)
+            m = identity_tables(N_ACTIONS[eid], 1)
             source = SourceParams(np.zeros((batch, 1, 1)), make_tiles(1, 1, [0.0], [1.0]), m.chi_dims,
                                   m.chi_cum, np.zeros(N_ACTIONS[eid], np.int64), m.rho_a[:1], m.rho_cum[:1])
         learner = LearnerParams(algorithm == "sarsa_lambda", float(alpha), float(gamma), float(lmbda),

@@ -26,12 +26,10 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from pts_torchrl._numba_cache import CACHE
-from pts_torchrl.envs.mario.abstraction import N_STATES
-from pts_torchrl.envs.mario.level import LevelTensors
-from pts_torchrl.envs.mario.params import MarioParams
-from pts_torchrl.envs.mario.physics import N_ACTIONS
+from pts_torchrl.facts.draw_slots import N_DRAWS, NEXT, RESET, U_ACTION, U_EXPLORE, U_REUSE, U_RHO, U_TIE
+from pts_torchrl.facts.mario import N_ACTIONS, N_STATES, MarioParams
 from pts_torchrl.kernels._jit import leaf
+from pts_torchrl.kernels._numba_cache import CACHE
 from pts_torchrl.kernels.buffers import allocate_traces, as_draws, check_outputs, check_traces, exact_tables, expect
 from pts_torchrl.kernels.mario_game import (
     MarioArrays, MarioLevelArrays, _index_of, _reset, _row, _tick, level_arrays, mario_arrays, source_state,
@@ -43,7 +41,6 @@ from pts_torchrl.kernels.step import (
     shares_phi_traces,
 )
 from pts_torchrl.kernels.traces import NOW, LazyTraces, trial_traces, values
-from pts_torchrl.modules.draw_slots import N_DRAWS, NEXT, RESET, U_ACTION, U_EXPLORE, U_REUSE, U_RHO, U_TIE
 
 _SHAPING_IDS = {"none": SHAPING_NONE, "dynamic": SHAPING_DYNAMIC, "static": SHAPING_STATIC}
 NO_CAP = np.iinfo(np.int64).max
@@ -264,8 +261,10 @@ class MarioFusedAgent:
         >>> import numpy as np
         >>> from pts_torchrl.envs.mario import MarioParams, generate_level
         >>> from pts_torchrl.envs.mario.level import level_tensors
+        >>> from pts_torchrl.envs.mario.physics import mario_initial_state
         >>> p = MarioParams(time_limit=50)
-        >>> agent = MarioFusedAgent.create(level_tensors(generate_level(0, length=40, enemies=False), p), p,
+        >>> level = level_tensors(generate_level(0, length=40, enemies=False), p)
+        >>> agent = MarioFusedAgent.create(level, p, mario_initial_state(level, p, 1),
         ...                                batch=2, algorithm="q_lambda", alpha=0.01, gamma=0.9, lmbda=0.5,
         ...                                epsilon=0.05)
         >>> st = agent.allocate()
@@ -314,7 +313,7 @@ class MarioFusedAgent:
         return q, p
 
     @classmethod
-    def create(cls, level: LevelTensors, params: MarioParams, *, batch: int, algorithm: str, alpha: float,
+    def create(cls, level, params: MarioParams, initial_state, *, batch: int, algorithm: str, alpha: float,
                gamma: float, lmbda: float, epsilon: float, trace_threshold: float = 1e-3, cap: int | None = None,
                shaping: str = "none", beta: float = 0.0, corrected_selection: bool = False,
                source_weights: np.ndarray | None = None, chi_a: np.ndarray | None = None,
@@ -322,10 +321,9 @@ class MarioFusedAgent:
                ppr_decay: float | None = None, episode_end: str = "standard") -> MarioFusedAgent:
         """``shaping``: "none", "dynamic" PTS or "static" PTS (``Phi = R_pi``); PTS and PPR (``ppr_decay``)
         need ``source_weights`` ``[B, A_src, 7072]``; ``chi_a``, ``rho_a``, ``rho_prob`` default to identity.
+        ``initial_state`` is the level's start (one copy's :class:`~pts_torchrl.envs.mario.physics.MarioState`).
         ``cap`` is an extra trainer cap (truncation); ``None``: the game's time limit ends episodes.
         ``episode_end``: ``standard`` or the authors' ``mario_code`` (docs/authors_code.md)."""
-        from pts_torchrl.envs.mario.physics import mario_initial_state
-
         if algorithm not in ("q_lambda", "sarsa_lambda"):
             raise ValueError(f"unknown algorithm {algorithm!r}")
         if shaping not in _SHAPING_IDS:
@@ -353,7 +351,7 @@ class MarioFusedAgent:
                                      float(epsilon), float(trace_threshold), bool(corrected_selection),
                                      _SHAPING_IDS[shaping],
                                      float(beta), NO_CAP if cap is None else int(cap), episode_end_id(episode_end))
-        initial = mario_arrays(mario_initial_state(level, params, 1))
+        initial = mario_arrays(initial_state)
         return cls(level_arrays(level, params), initial, learner, source, None if ppr_decay is None else float(ppr_decay),
                    int(batch))
 

@@ -3,7 +3,7 @@
 Numba-side twins of :mod:`pts_torchrl.envs.mario`: :func:`state_index` is
 :func:`~pts_torchrl.envs.mario.abstraction.mario_state_index` of the observation and
 :func:`source_state` is :func:`~pts_torchrl.envs.mario.mario_source_state` (chi_S), both tested equal
-to the torch ones; the tick is :mod:`pts_torchrl.envs.mario.physics_numba`'s kernel on one copy.
+to the torch ones; the tick is :mod:`pts_torchrl.kernels.mario_tick`'s kernel on one copy.
 """
 from __future__ import annotations
 
@@ -13,13 +13,10 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from pts_torchrl._numba_cache import CACHE
-from pts_torchrl.envs.mario.abstraction import CELL_PX, N_ENEMY_CELLS, NONE_CELL, RADIUS, SIDE
-from pts_torchrl.envs.mario.level import LevelTensors
-from pts_torchrl.envs.mario.params import MarioParams
-from pts_torchrl.envs.mario.physics import ACTION_KEYS, FIRE, MarioState
-from pts_torchrl.envs.mario.physics_numba import N_CLEARS, _constants, tick_into
+from pts_torchrl.facts.mario import ACTION_KEYS, CELL_PX, FIRE, N_ENEMY_CELLS, NONE_CELL, RADIUS, SIDE, MarioParams
 from pts_torchrl.kernels._jit import leaf
+from pts_torchrl.kernels._numba_cache import CACHE
+from pts_torchrl.kernels.mario_tick import N_CLEARS, tick_constants, tick_into
 
 
 class MarioLevelArrays(NamedTuple):
@@ -37,7 +34,7 @@ class MarioLevelArrays(NamedTuple):
     h: int
     n_cells: int
     exit_x: np.float32
-    c: np.ndarray  # float32 constants of physics_numba._constants
+    c: np.ndarray  # float32 constants of mario_tick.tick_constants
     ic: np.ndarray  # int64 constants
     keys: np.ndarray  # [12, 4] bool: left, right, jump, speed
 
@@ -63,17 +60,18 @@ class MarioArrays(NamedTuple):
     cells: np.ndarray
 
 
-def level_arrays(level: LevelTensors, params: MarioParams) -> MarioLevelArrays:
+def level_arrays(level, params: MarioParams) -> MarioLevelArrays:
     """The numpy arrays of a level for the fused kernel."""
-    c, ic = _constants(params)
+    c, ic = tick_constants(params)
     return MarioLevelArrays(level.kind3.numpy(), level.cell.numpy(), level.solid.numpy(), level.collect.numpy(),
                             level.cell_value.numpy(), level.cell_is_item.numpy(), level.item_cell.numpy(),
                             level.enemy_height.numpy(), int(level.width), int(level.height), int(level.n_cells),
-                            np.float32(level.exit_x), c, ic, ACTION_KEYS.numpy())
+                            np.float32(level.exit_x), c, ic, np.array(ACTION_KEYS, dtype=np.bool_))
 
 
-def mario_arrays(state: MarioState) -> MarioArrays:
-    """Contiguous numpy copies of a (CPU) MarioState."""
+def mario_arrays(state) -> MarioArrays:
+    """Contiguous numpy copies of a CPU :class:`~pts_torchrl.envs.mario.physics.MarioState` (any tuple of its
+    fields that convert with ``.numpy()``)."""
     return MarioArrays(*(np.ascontiguousarray(t.numpy()).copy() for t in state))
 
 
@@ -120,7 +118,7 @@ def source_state(index):
 
 
 class TickScratch(NamedTuple):
-    """The tick's per-body scratch (:func:`~pts_torchrl.envs.mario.physics_numba.tick_into`), allocated once per
+    """The tick's per-body scratch (:func:`~pts_torchrl.kernels.mario_tick.tick_into`), allocated once per
     trial."""
 
     on_ground: np.ndarray  # [n] bool

@@ -2,7 +2,7 @@
 B rows.
 
 :class:`pts_torchrl.modules.TileCoder`, :func:`pts_torchrl.modules.epsilon_greedy` and the batched classic-control
-envs' ``physics`` (backend ``"auto"``, :mod:`pts_torchrl.backends`) call these on their tensors' memory for
+envs' ``physics`` (backend ``"auto"``, :mod:`pts_torchrl.kernels.backends`) call these on their tensors' memory for
 float64 inputs on the CPU: one compiled call per step instead of ten to twenty torch operations each, and the
 operations are the fused engine's own (:func:`~pts_torchrl.kernels.tiles.tile_features`,
 :func:`~pts_torchrl.kernels.behaviour.epsilon_greedy`, :func:`~pts_torchrl.kernels.physics.env_step`), so both give
@@ -17,11 +17,11 @@ import math
 import numba as nb
 import numpy as np
 
-from pts_torchrl._numba_cache import CACHE
+from pts_torchrl.kernels._numba_cache import CACHE
 from pts_torchrl.kernels.behaviour import epsilon_greedy, max_value
-from pts_torchrl.kernels.physics import _ENVS, env_params, env_step
+from pts_torchrl.kernels.physics import env_step
 from pts_torchrl.kernels.tiles import TileParams, tile_features
-from pts_torchrl.modules.draw_slots import U_ACTION, U_EXPLORE, U_TIE
+from pts_torchrl.facts.draw_slots import U_ACTION, U_EXPLORE, U_TIE
 
 HAS_NAN, OUT_OF_RANGE, NOT_FINITE = 1, 2, 3
 """The answers that refuse an input (nothing was written): it holds NaN; an action is out of range; a state is
@@ -89,16 +89,3 @@ def env_rows(env, p, n_actions, state, action, next_state, reward, terminated):
         reward[b] = r
         terminated[b] = done
     return 0
-
-
-def kernel_env(env) -> tuple[int, np.ndarray] | None:
-    """The fused physics id and constants of ``env`` (a batched classic-control env), or ``None`` where the
-    compiled physics is not this env's: a subclass with its own ``_physics``, or Mountain Car constants other
-    than the compiled ones."""
-    for env_id, cls in _ENVS.items():
-        if isinstance(env, cls) and type(env)._physics is cls._physics:
-            try:
-                return env_id, env_params(env_id, env.params)
-            except (TypeError, ValueError):
-                return None
-    return None

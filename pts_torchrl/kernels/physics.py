@@ -18,24 +18,15 @@ import math
 import numba as nb
 import numpy as np
 
-from pts_torchrl._numba_cache import CACHE
-from pts_torchrl.envs.cart_pole import CartPoleEnv, CartPoleParams
-from pts_torchrl.envs.mountain_car import MountainCarEnv, MountainCarParams
-from pts_torchrl.envs.mountain_car_3d import MountainCar3DEnv, MountainCar3DParams
+from pts_torchrl.facts.cart_pole import CartPoleParams
+from pts_torchrl.facts.envs import CART_POLE, EPISODE_CAP, MC2D, MC3D, N_ACTIONS, PARAMS, STATE_DIM, TITLES  # noqa: F401
+from pts_torchrl.facts.mountain_car import MountainCarParams
+from pts_torchrl.facts.mountain_car_3d import MountainCar3DParams
 from pts_torchrl.kernels._jit import leaf
+from pts_torchrl.kernels._numba_cache import CACHE
 
-MC2D = 0
-MC3D = 1
-CART_POLE = 2
-
-_ENVS = {MC2D: MountainCarEnv, MC3D: MountainCar3DEnv, CART_POLE: CartPoleEnv}
-_PARAMS = {MC2D: MountainCarParams, MC3D: MountainCar3DParams, CART_POLE: CartPoleParams}
-STATE_DIM = {env: cls.OBSERVATION_DIMS for env, cls in _ENVS.items()}
-N_ACTIONS = {env: cls.N_ACTIONS for env, cls in _ENVS.items()}
-EPISODE_CAP = {env: cls.EPISODE_CAP for env, cls in _ENVS.items()}
-
-# Mountain Car's constants from the envs' own dataclasses (2D and 3D share them; compile-time constants of
-# the kernels, so their files are part of the numba cache's source stamp, pts_torchrl/_numba_cache.py)
+# Mountain Car's constants from the facts' dataclasses (2D and 3D share them; compile-time constants of the
+# kernels, so facts/ is part of the numba cache's source stamp, kernels/_numba_cache.py)
 _MC = MountainCarParams()
 _MC_FIELDS = ("min_position", "max_position", "max_speed", "goal_position", "force", "gravity")
 
@@ -57,7 +48,7 @@ CP_FORCE, CP_TAU, CP_X_THRESHOLD, CP_THETA_THRESHOLD, CP_V_MAX = 5, 6, 7, 8, 9
 
 
 def cart_pole_params(params: CartPoleParams = CartPoleParams()) -> np.ndarray:
-    """The env's :class:`~pts_torchrl.envs.cart_pole.CartPoleParams` as the float64 vector the kernel reads.
+    """The env's :class:`~pts_torchrl.facts.cart_pole.CartPoleParams` as the float64 vector the kernel reads.
 
     >>> p = cart_pole_params(CartPoleParams(pole_mass=1.0))
     >>> float(p[CP_TOTAL_MASS]), float(p[CP_POLEMASS_LENGTH])
@@ -83,9 +74,9 @@ def env_params(env: int, params=None) -> np.ndarray:
     Cart Pole's are a vector the kernel reads; Mountain Car's are compiled in (the vector is empty), so
     params that differ from them are refused rather than silently run with the compiled ones.
     """
-    params = _PARAMS[env]() if params is None else params
-    if not isinstance(params, _PARAMS[env]):
-        raise TypeError(f"the fused {_ENVS[env].__name__} takes {_PARAMS[env].__name__}, not {type(params).__name__}")
+    params = PARAMS[env]() if params is None else params
+    if not isinstance(params, PARAMS[env]):
+        raise TypeError(f"the fused {TITLES[env]} physics takes {PARAMS[env].__name__}, not {type(params).__name__}")
     if env == CART_POLE:
         return cart_pole_params(params)
     differ = _compiled_differently(params)

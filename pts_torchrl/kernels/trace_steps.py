@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numba as nb
 
-from pts_torchrl._numba_cache import CACHE
+from pts_torchrl.kernels._numba_cache import CACHE
 from pts_torchrl.kernels.traces import NOW, append, begin, end, trial_traces, value, values, visit
 
 OUT_OF_RANGE, DUPLICATE = 1, 2

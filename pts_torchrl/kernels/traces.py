@@ -26,7 +26,7 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from pts_torchrl._numba_cache import CACHE
+from pts_torchrl.kernels._numba_cache import CACHE
 from pts_torchrl.kernels._jit import inlined_leaf, leaf
 
 NOW, N_CUTS = 0, 1  # the two entries of ``clock``

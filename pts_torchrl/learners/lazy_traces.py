@@ -6,8 +6,8 @@ from typing import Sequence
 import torch
 from torch import nn
 
-from pts_torchrl.backends import Backend, check_backend, runs_compiled
-from pts_torchrl.learners.traces import powers, trace_length
+from pts_torchrl.kernels import Backend, check_backend, runs_compiled
+from pts_torchrl.facts.traces import powers, trace_length
 from pts_torchrl.learners.tiling_sum import tiling_sum
 
 
@@ -96,7 +96,7 @@ class LazyTraces(nn.Module):
     def _arrays(self):
         """The buffers as the compiled functions' :class:`pts_torchrl.kernels.traces.LazyTraces` of numpy views
         (made again when a buffer is replaced: ``.to``, ``load_state_dict(assign=True)``)."""
-        from pts_torchrl.kernels.traces import LazyTraces as Arrays
+        from pts_torchrl.kernels import TraceArrays as Arrays
 
         tensors = tuple(self._buffers[name] for name in Arrays._fields)
         if self._views is None or any(a is not b for a, b in zip(self._views[0], tensors)):
@@ -157,7 +157,7 @@ class LazyTraces(nn.Module):
         """``[B, A]``: ``sum_i term(i, a)`` left to right, ``term = w[a, f_i] + pending`` where ``a`` is ``f_i``'s live
         visit, else ``w[a, f_i]``; nothing is written."""
         if now is None and self.uses_kernels([weight]):
-            from pts_torchrl.kernels.trace_steps import read_values
+            from pts_torchrl.kernels import read_values
 
             out = torch.empty(weight.shape[0], self.n_actions, dtype=torch.float64, device=weight.device)
             _refused(read_values(self._arrays(), weight.numpy(), k, self._features_array(features), out.numpy()))
@@ -171,7 +171,7 @@ class LazyTraces(nn.Module):
               now: torch.Tensor | None = None) -> torch.Tensor:
         """``[B]``: the terms of :meth:`values` for ``action`` ``[B]`` only."""
         if now is None and self.uses_kernels([weight]):
-            from pts_torchrl.kernels.trace_steps import read_value
+            from pts_torchrl.kernels import read_value
 
             out = torch.empty(weight.shape[0], dtype=torch.float64, device=weight.device)
             (a,) = self._trial_arrays((action, torch.int64))
@@ -241,7 +241,7 @@ class LazyTraces(nn.Module):
         returns table 0's ``Q(x, a)`` ``[B]`` after it (every trial reads)."""
         self._check_tables(weights)
         if self.uses_kernels(weights):
-            from pts_torchrl.kernels.trace_steps import start_step
+            from pts_torchrl.kernels import start_step
 
             out = torch.empty(features.shape[0], dtype=torch.float64, device=weights[0].device)
             w = [weight.numpy() for weight in weights]
@@ -258,7 +258,7 @@ class LazyTraces(nn.Module):
         """A step's second half: :meth:`append` table ``k``'s ``coefficients[k]`` ``[K, B]``, then :meth:`end`."""
         self._check_tables(weights)
         if self.uses_kernels(weights):
-            from pts_torchrl.kernels.trace_steps import finish_step
+            from pts_torchrl.kernels import finish_step
 
             w = [weight.numpy() for weight in weights]
             if coefficients.shape != (self.n_tables, self.clock.shape[0]) or coefficients.dtype != torch.float64:
@@ -287,7 +287,7 @@ class LazyTraces(nn.Module):
         ``in_place`` written into ``weights`` and retired (at a run's end, after every trial's last cut)."""
         out = list(weights) if in_place else [weight.clone() for weight in weights]
         if len(out) == self.n_tables and self.uses_kernels(out):  # fewer tables: the first ones, torch operations
-            from pts_torchrl.kernels.traces import materialize_kernel
+            from pts_torchrl.kernels import materialize_kernel
 
             arrays = [weight.numpy() for weight in out]
             materialize_kernel(self._arrays(), arrays[0], arrays[-1])
@@ -301,11 +301,11 @@ class LazyTraces(nn.Module):
 
 
 def _refused(answer: int) -> None:
-    from pts_torchrl.kernels.trace_steps import DUPLICATE, OUT_OF_RANGE
+    from pts_torchrl.kernels import TRACE_DUPLICATE, TRACE_OUT_OF_RANGE
 
-    if answer == OUT_OF_RANGE:  # LinearQ turns this into a message naming the range
+    if answer == TRACE_OUT_OF_RANGE:  # LinearQ turns this into a message naming the range
         raise RuntimeError("LazyTraces: a feature or an action is out of range (nothing was changed)")
-    if answer == DUPLICATE:
+    if answer == TRACE_DUPLICATE:
         _duplicate_error()
 
 

@@ -1,16 +1,13 @@
 """Watkins Q(lambda) and SARSA(lambda) with sparse replacing traces over a batched LinearQ."""
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Literal
+from typing import Literal
 
 import torch
 from torch import nn
 
 from pts_torchrl.learners.td_errors import q_learning_td_error, sarsa_td_error
 from pts_torchrl.learners.lazy_traces import LazyTraces
-
-if TYPE_CHECKING:
-    from pts_torchrl.modules.linear_q import LinearQ
 
 Algorithm = Literal["q_lambda", "sarsa_lambda"]
 EpisodeEnd = Literal["standard", "framework", "mario_code"]
@@ -53,7 +50,7 @@ class TDLambda(nn.Module):
         (tensor([-1.], dtype=torch.float64), tensor(-0.5000))
     """
 
-    def __init__(self, q: LinearQ, algorithm: Algorithm, alpha: float, gamma: float, lmbda: float,
+    def __init__(self, q: nn.Module, algorithm: Algorithm, alpha: float, gamma: float, lmbda: float,
                  trace_threshold: float = 1e-3, episode_end: EpisodeEnd = "standard") -> None:
         super().__init__()
         if episode_end not in ("standard", "framework", "mario_code"):
@@ -132,11 +129,11 @@ class TDLambda(nn.Module):
         self.traces.materialize([self.q.weight], in_place=True)
 
 
-def WatkinsQLambda(q: LinearQ, alpha: float, gamma: float, lmbda: float, trace_threshold: float = 1e-3) -> TDLambda:
+def WatkinsQLambda(q: nn.Module, alpha: float, gamma: float, lmbda: float, trace_threshold: float = 1e-3) -> TDLambda:
     """Watkins' Q(lambda) with replacing traces (Watkins 1989; Singh & Sutton 1996)."""
     return TDLambda(q, "q_lambda", alpha, gamma, lmbda, trace_threshold)
 
 
-def SarsaLambda(q: LinearQ, alpha: float, gamma: float, lmbda: float, trace_threshold: float = 1e-3) -> TDLambda:
+def SarsaLambda(q: nn.Module, alpha: float, gamma: float, lmbda: float, trace_threshold: float = 1e-3) -> TDLambda:
     """SARSA(lambda) with replacing traces (Rummery & Niranjan 1994; Singh & Sutton 1996)."""
     return TDLambda(q, "sarsa_lambda", alpha, gamma, lmbda, trace_threshold)

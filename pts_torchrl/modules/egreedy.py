@@ -8,8 +8,8 @@ from tensordict.utils import NestedKey
 from torchrl.data import Categorical, Composite, OneHot
 from torchrl.envs.utils import ExplorationType, exploration_type
 
-from pts_torchrl.backends import Backend, check_backend, runs_compiled
-from pts_torchrl.modules.draw_slots import N_DRAWS, U_ACTION, U_EXPLORE, U_TIE
+from pts_torchrl.kernels import Backend, check_backend, runs_compiled
+from pts_torchrl.facts.draw_slots import N_DRAWS, U_ACTION, U_EXPLORE, U_TIE
 
 
 def pick(u: torch.Tensor, n: int) -> torch.Tensor:
@@ -47,13 +47,13 @@ def epsilon_greedy(action_value: torch.Tensor, draws: torch.Tensor, epsilon: flo
 
     With probability epsilon (``u_explore < epsilon``) the action is uniform, ``floor(u_action A)``;
     otherwise greedy with uniform tie-breaking (Sutton & Barto 2018, section 2.2). ``backend``
-    (:mod:`pts_torchrl.backends`): ``"auto"`` runs CPU inputs (float32 or float64 values, float64 draws) as one
+    (:mod:`pts_torchrl.kernels.backends`): ``"auto"`` runs CPU inputs (float32 or float64 values, float64 draws) as one
     compiled call, the fused engine's epsilon-greedy (:mod:`pts_torchrl.kernels.module_rows`); values holding NaN
     take the torch operations.
     """
     if backend != "torch" and runs_compiled("epsilon_greedy", check_backend("epsilon_greedy", backend),
                                             _fits(action_value, draws, epsilon), "float values and float64 draws on the CPU"):
-        from pts_torchrl.kernels.module_rows import epsilon_greedy_rows
+        from pts_torchrl.kernels import epsilon_greedy_rows
 
         action = torch.empty(action_value.shape[0], dtype=torch.int64, device="cpu")
         greedy = torch.empty(action_value.shape[0], dtype=torch.bool, device="cpu")

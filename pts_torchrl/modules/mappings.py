@@ -7,8 +7,11 @@ from __future__ import annotations
 
 from typing import Callable, Sequence
 
+import numpy as np
 import torch
 from torch import nn
+
+from pts_torchrl.facts.mappings import Mapping as MappingTables
 
 StateMap = Callable[[torch.Tensor], torch.Tensor]
 
@@ -179,3 +182,25 @@ def mario_drop_enemies(n_actions: int = 12, device: torch.device | str | None = 
         reuse_actions=torch.arange(n_actions, device=device)[:, None],
         reuse_probabilities=torch.ones(n_actions, 1, dtype=torch.float64, device=device),
     )
+
+
+def kernel_mapping(mapping: InterTaskMapping, n_dims: int) -> MappingTables:
+    """The fused engine's tables (:mod:`pts_torchrl.facts.mappings`) of ``mapping`` for source states of ``n_dims`` dimensions.
+
+    :class:`~pts_torchrl.modules.mappings.SelectDims` gives its ``dims``, an
+    :class:`~pts_torchrl.modules.mappings.IdentityState` all ``n_dims``; any other state map is refused.
+    """
+    dims = []
+    for state_map in mapping.state_maps:
+        if isinstance(state_map, SelectDims):
+            dims.append(state_map.dims.tolist())
+        elif isinstance(state_map, IdentityState):
+            dims.append(list(range(n_dims)))
+        else:
+            raise ValueError("the fused path maps states by SelectDims or IdentityState, not "
+                             f"{type(state_map).__name__}; use engine.backend=torch")
+    return MappingTables(np.ascontiguousarray(dims, dtype=np.int64),
+                   np.ascontiguousarray(mapping.state_cumulative.cpu().numpy(), dtype=np.float64),
+                   np.ascontiguousarray(mapping.action_map.cpu().numpy(), dtype=np.int64),
+                   np.ascontiguousarray(mapping.reuse_actions.cpu().numpy(), dtype=np.int64),
+                   np.ascontiguousarray(mapping.reuse_cumulative.cpu().numpy(), dtype=np.float64))

@@ -5,8 +5,8 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 
-from pts_torchrl.backends import Backend
-from pts_torchrl.modules.draw_slots import U_CHI, U_REUSE, U_RHO, U_TIE
+from pts_torchrl.kernels import Backend
+from pts_torchrl.facts.draw_slots import U_CHI, U_REUSE, U_RHO, U_TIE
 from pts_torchrl.modules.egreedy import Exploration, epsilon_greedy, is_greedy
 from pts_torchrl.modules.mappings import InterTaskMapping
 from pts_torchrl.modules.source_policy import SourcePolicy

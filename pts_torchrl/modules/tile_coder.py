@@ -9,7 +9,7 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from tensordict.utils import NestedKey
 
-from pts_torchrl.backends import Backend, check_backend, runs_compiled
+from pts_torchrl.kernels import Backend, check_backend, runs_compiled
 
 OffsetKind = Literal["uniform", "asymmetric"]
 
@@ -135,7 +135,7 @@ class TileCoder(TensorDictModuleBase):
                 and self.low.dtype == self.offsets.dtype == torch.float64)
 
     def _compiled_indices(self, observation: torch.Tensor) -> torch.Tensor:
-        from pts_torchrl.kernels.module_rows import tile_rows
+        from pts_torchrl.kernels import tile_rows
 
         states = observation.detach().to(torch.float64).contiguous()
         out = torch.empty((states.shape[0], self.n_tilings), dtype=torch.int64, device="cpu")

@@ -1,9 +1,8 @@
-"""The online loop over batched trials, the source -> target protocol, checkpoints."""
+"""The online loop over batched trials (the torch path), its tasks and draws, checkpoints and held signals."""
 from __future__ import annotations
 
 from pts_torchrl.trainers.draws import DrawStream
-from pts_torchrl.trainers.experiment import Experiment, plan_runs
 from pts_torchrl.trainers.online import EpisodeLog, OnlineTrainer
 from pts_torchrl.trainers.task import ClassicControlTask, Task
 
-__all__ = ["ClassicControlTask", "DrawStream", "EpisodeLog", "Experiment", "OnlineTrainer", "Task", "plan_runs"]
+__all__ = ["ClassicControlTask", "DrawStream", "EpisodeLog", "OnlineTrainer", "Task"]

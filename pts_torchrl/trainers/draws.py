@@ -4,7 +4,7 @@ from __future__ import annotations
 import torch
 
 from pts_torchrl.envs.trial_generators import LEARNER_STREAM, TrialGenerators, trial_seeds
-from pts_torchrl.modules.draw_slots import N_DRAWS
+from pts_torchrl.facts.draw_slots import N_DRAWS
 
 
 class DrawStream:

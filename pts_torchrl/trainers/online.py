@@ -8,7 +8,7 @@ import torch
 from torch import nn
 
 from pts_torchrl.learners.td_lambda import TDLambda
-from pts_torchrl.modules.draw_slots import NEXT, RESET
+from pts_torchrl.facts.draw_slots import NEXT, RESET
 from pts_torchrl.modules.egreedy import is_greedy
 from pts_torchrl.modules.transition import Transition
 from pts_torchrl.trainers.draws import DrawStream

@@ -12,7 +12,7 @@ from pts_torchrl.envs import MountainCar3DEnv, MountainCarEnv, MountainCarParams
 from pts_torchrl.envs.registry import ENVS, FUSED_KERNELS, MAPPING_ENVS
 from pts_torchrl.kernels import FusedAgent, make_tiles
 from pts_torchrl.kernels.fused import ENV_IDS
-from pts_torchrl.trainers.factories import make_env
+from pts_torchrl.experiments.factories import make_env
 
 
 @pytest.mark.parametrize("name", list(ENVS))
@@ -38,7 +38,7 @@ def test_the_config_vocabulary_and_the_kernels_name_the_registry_s_envs():
                                   batch=1, algorithm="q_lambda", alpha=0.1, gamma=1.0, lmbda=0.9, epsilon=0.1)
         assert kernel in ENV_IDS and agent.n_actions == ENVS[name].N_ACTIONS
         assert agent.env.cap == ENVS[name].EPISODE_CAP
-    with pytest.raises(TypeError, match="CartPoleEnv takes CartPoleParams, not MountainCarParams"):
+    with pytest.raises(TypeError, match="Cart Pole physics takes CartPoleParams, not MountainCarParams"):
         FusedAgent.create("cart_pole", make_tiles(1, 2, [0.0] * 4, [1.0] * 4), batch=1, algorithm="q_lambda",
                           alpha=0.1, gamma=1.0, lmbda=0.9, epsilon=0.1, params=MountainCarParams())
 

@@ -10,10 +10,10 @@ from executor_cases import CONFIG, TINY, run_local
 
 from pts_torchrl.cli import main
 from pts_torchrl.config import ConfigError, load_config
-from pts_torchrl.trainers.blocks import Block, BlockResult
+from pts_torchrl.experiments.blocks import Block, BlockResult
 from pts_torchrl.executors.sweep import parse_grid
 from pts_torchrl.trainers.checkpoint import load_checkpoint
-from pts_torchrl.trainers.experiment import Experiment
+from pts_torchrl.experiments.experiment import Experiment
 
 
 def test_blocks_of_trials_write_the_same_results_as_whole_runs(tmp_path):

@@ -12,7 +12,7 @@ import math
 import numpy as np
 from lazy_reference import LazyTraces
 
-from pts_torchrl.kernels.mappings import Mapping
+from pts_torchrl.facts.mappings import Mapping
 from pts_torchrl.kernels.physics import env_step
 
 

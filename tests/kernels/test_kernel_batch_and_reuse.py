@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from kernel_reference import q_values, ref_features
 
-from pts_torchrl.kernels import FusedAgent, kernel_mapping, make_tiles
+from pts_torchrl.kernels import FusedAgent, make_tiles
+from pts_torchrl.modules.mappings import kernel_mapping
 from pts_torchrl.kernels.behaviour import SourceParams, r_pi_all
 from pts_torchrl.modules import mountain_car_3d_to_2d
 

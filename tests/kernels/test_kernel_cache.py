@@ -13,12 +13,13 @@ from pathlib import Path
 
 from numba.core.registry import CPUDispatcher
 
-from pts_torchrl import _numba_cache
-from pts_torchrl._numba_cache import SOURCES, build_directory_name, remove_stale_builds, source_stamp
+from pts_torchrl.kernels import _numba_cache
+from pts_torchrl.kernels._numba_cache import SOURCES, build_directory_name, remove_stale_builds, source_stamp
 from pts_torchrl.envs import MountainCarParams
 
-KERNELS = ("agent", "behaviour", "mario_agent", "mario_game", "physics", "step", "tiles", "traces")
-MODULES = [f"pts_torchrl.kernels.{name}" for name in KERNELS] + ["pts_torchrl.envs.mario.physics_numba"]
+KERNELS = ("agent", "behaviour", "mario_agent", "mario_game", "mario_tick", "module_rows", "physics", "step", "tiles",
+           "trace_steps", "traces")
+MODULES = [f"pts_torchrl.kernels.{name}" for name in KERNELS]
 
 
 def test_every_cached_kernel_is_stamped_with_the_whole_kernel_source():
@@ -45,7 +46,8 @@ def test_the_stamp_changes_when_any_kernel_file_changes(tmp_path):
         stamps.add(source_stamp(tuple(copies)))
     assert len(stamps) == len(copies) + 1
     names = {path.name for path in SOURCES}
-    assert {"traces.py", "step.py", "physics_numba.py"} <= names
+    assert {"traces.py", "step.py", "mario_tick.py", "mountain_car.py", "draw_slots.py"} <= names
+    assert {path.parent.name for path in SOURCES} == {"kernels", "facts"}
 
 
 PROBE_HELPER = "from pts_torchrl.kernels._jit import leaf\n\n\n@leaf\ndef helper():\n    return 1.0\n"
@@ -65,7 +67,7 @@ print(json.dumps({"call": call(), "velocity": s[1], "hits": sum(call.stats.cache
 def copy_package(root: Path) -> Path:
     """A copy of the package (with the probe's two kernel files) under ``root``, without its builds."""
     package = root / "pts_torchrl"
-    shutil.copytree(Path(_numba_cache.__file__).parent, package, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(Path(_numba_cache.__file__).parent.parent, package, ignore=shutil.ignore_patterns("__pycache__"))
     (package / "kernels" / "_probe_helper.py").write_text(PROBE_HELPER)
     (package / "kernels" / "_probe_caller.py").write_text(PROBE_CALLER)
     return package
@@ -96,7 +98,7 @@ def test_a_copy_of_the_source_loads_the_builds_and_an_edit_of_a_helper_or_a_para
     assert run_probe(tmp_path / "second", cache) == {"call": 1.5, "velocity": velocity, "hits": 1}
     helper = package / "kernels" / "_probe_helper.py"
     helper.write_text(helper.read_text().replace("return 1.0", "return 2.0"))
-    for params in (package / "envs" / "mountain_car.py", package / "envs" / "mountain_car_3d.py"):
+    for params in (package / "facts" / "mountain_car.py", package / "facts" / "mountain_car_3d.py"):
         params.write_text(params.read_text().replace(f"force: float = {force!r}", "force: float = 0.002"))
     edited = run_probe(tmp_path / "first", cache)
     assert edited == {"call": 2.5, "velocity": 0.002 - 0.0025 * math.cos(3 * -0.5), "hits": 0}

@@ -7,7 +7,7 @@ import pytest
 from lazy_reference import LazyTraces as Reference
 
 from pts_torchrl.kernels.buffers import allocate_traces
-from pts_torchrl.learners.traces import trace_length
+from pts_torchrl.facts.traces import trace_length
 from pts_torchrl.kernels.traces import (
     append, begin, end, materialize, materialize_kernel, ring_length, trial_traces, value, values, visit,
 )

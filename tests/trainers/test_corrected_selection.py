@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from pts_torchrl.config import load_config
-from pts_torchrl.trainers.experiment import Experiment
+from pts_torchrl.experiments.experiment import Experiment
 
 
 @pytest.mark.slow  # CI: about 1.5 min; test_option_space_equality covers corrected selection on both engines

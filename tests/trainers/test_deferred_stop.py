@@ -5,7 +5,7 @@ import signal
 
 import pytest
 
-from pts_torchrl.trainers.blocks import drive
+from pts_torchrl.experiments.blocks import drive
 from pts_torchrl.trainers.deferred_stop import DeferredStop
 
 

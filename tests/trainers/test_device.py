@@ -14,9 +14,9 @@ import torch
 
 from pts_torchrl.config import ConfigError, load_config
 from pts_torchrl.trainers.draws import DrawStream
-from pts_torchrl.trainers.experiment import Experiment
-from pts_torchrl.trainers.factories import make_encoder
-from pts_torchrl.trainers.runs import RunSetup, RunSpec, TorchRun
+from pts_torchrl.experiments.experiment import Experiment
+from pts_torchrl.experiments.factories import make_encoder
+from pts_torchrl.experiments.runs import RunSetup, RunSpec, TorchRun
 
 SOURCE_ACTIONS = {"mountain_car.yaml": 3, "cart_pole.yaml": 2, "mario.yaml": 12}
 SHORT = ["source.env.max_episode_steps=40", "target.env.max_episode_steps=40"]

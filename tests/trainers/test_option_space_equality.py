@@ -15,8 +15,8 @@ import torch
 
 from pts_torchrl.config import load_config
 from pts_torchrl.learners import LazyTraces
-from pts_torchrl.trainers.experiment import make_run
-from pts_torchrl.trainers.runs import RunSetup, RunSpec
+from pts_torchrl.experiments.experiment import make_run
+from pts_torchrl.experiments.runs import RunSetup, RunSpec
 
 TINY = {
     "mountain_car.yaml": ["source.env.max_episode_steps=120", "target.env.max_episode_steps=90",
@@ -54,7 +54,7 @@ def phi_weights(run) -> np.ndarray | None:
 def run_to_end(setup: RunSetup, trace_backend: str = "auto"):
     """``setup`` run to its end; on the torch path the traces on ``trace_backend`` (the compiled functions or
     torch operations, :class:`~pts_torchrl.learners.LazyTraces`), and with ``"torch"`` every other module too
-    (tile coder, epsilon-greedy, env physics: :mod:`pts_torchrl.backends`)."""
+    (tile coder, epsilon-greedy, env physics: :mod:`pts_torchrl.kernels.backends`)."""
     run = make_run(setup)
     trainer = getattr(run, "trainer", None)
     modules = [*trainer.modules(), getattr(trainer.task, "env", None), getattr(trainer.task, "encoder", None)] \

@@ -8,9 +8,9 @@ import torch
 from pts_torchrl.config import load_config
 from pts_torchrl.modules import load_source_policy
 from pts_torchrl.trainers.checkpoint import load_checkpoint
-from pts_torchrl.trainers.experiment import Experiment, plan_runs
-from pts_torchrl.trainers.fused_run import FusedRun
-from pts_torchrl.trainers.runs import RunSetup, RunSpec, TorchRun
+from pts_torchrl.experiments.experiment import Experiment, plan_runs
+from pts_torchrl.experiments.fused_run import FusedRun
+from pts_torchrl.experiments.runs import RunSetup, RunSpec, TorchRun
 
 
 def tiny(config: str, *overrides: str):

@@ -135,7 +135,7 @@ def test_a_mapping_moved_with_to_has_every_tensor_on_the_new_device(factory):
 
 def test_the_fused_translation_refuses_a_state_map_it_cannot_run():
     from pts_torchrl.modules import InterTaskMapping
-    from pts_torchrl.kernels import kernel_mapping
+    from pts_torchrl.modules.mappings import kernel_mapping
 
     one = torch.ones(1, dtype=torch.float64)
     custom = InterTaskMapping(state_maps=(lambda obs: obs.flip(-1),), state_probabilities=one,

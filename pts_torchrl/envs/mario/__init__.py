@@ -12,7 +12,7 @@ from pts_torchrl.envs.mario.abstraction import (
 )
 from pts_torchrl.envs.mario.env import MarioEnv
 from pts_torchrl.envs.mario.level import MarioLevel, generate_ascii, generate_level
-from pts_torchrl.envs.mario.params import MarioParams
+from pts_torchrl.facts.mario import MarioParams
 from pts_torchrl.envs.mario.physics import MarioState, mario_initial_state, mario_observe, mario_step
 
 __all__ = [

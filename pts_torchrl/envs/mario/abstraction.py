@@ -21,12 +21,7 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from tensordict.utils import NestedKey
 
-CELL_PX = 13
-RADIUS = 10
-SIDE = 2 * RADIUS + 1
-NONE_CELL = SIDE * SIDE  # 441
-N_ENEMY_CELLS = NONE_CELL + 1  # 442
-N_STATES = 16 * N_ENEMY_CELLS  # 7072
+from pts_torchrl.facts.mario import CELL_PX, N_ENEMY_CELLS, N_STATES, NONE_CELL, RADIUS, SIDE  # noqa: F401
 
 
 def mario_state_index(

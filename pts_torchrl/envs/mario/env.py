@@ -12,7 +12,7 @@ from torchrl.envs import EnvBase
 
 from pts_torchrl.envs._batched_env import check_actions, check_batch_size
 from pts_torchrl.envs.mario.level import MarioLevel, generate_level, level_tensors
-from pts_torchrl.envs.mario.params import MarioParams
+from pts_torchrl.facts.mario import MarioParams
 from pts_torchrl.envs.mario.physics import (
     N_ACTIONS,
     MarioState,

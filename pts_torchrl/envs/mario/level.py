@@ -19,13 +19,9 @@ from typing import NamedTuple, Sequence
 import numpy as np
 import torch
 
-TILE = 16
-EMPTY, GROUND, PIPE, COIN, BRICK, QCOIN, QPOWER, ITEM = range(8)
-N_KINDS = 8
-GOOMBA, KOOPA = 0, 1
-# Cell states: COIN/BRICK 1 present, 0 gone; QCOIN/QPOWER 1 unopened, 0 used (still solid);
-# ITEM 0 nothing, 1 mushroom, 2 fire flower.
-ITEM_MUSHROOM, ITEM_FLOWER = 1, 2
+from pts_torchrl.facts.mario import (  # noqa: F401  (the tile kinds, re-exported with the level)
+    BRICK, COIN, EMPTY, GOOMBA, GROUND, ITEM, ITEM_FLOWER, ITEM_MUSHROOM, KOOPA, N_KINDS, PIPE, QCOIN, QPOWER, TILE,
+)
 
 _CHAR_KIND = {".": EMPTY, "#": GROUND, "P": PIPE, "C": COIN, "B": BRICK, "?": QCOIN, "M": QPOWER}
 _CHAR_ENEMY = {"g": GOOMBA, "k": KOOPA}

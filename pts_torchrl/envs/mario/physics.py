@@ -19,30 +19,11 @@ from typing import NamedTuple
 import torch
 
 from pts_torchrl.envs.mario.level import BRICK, ITEM_FLOWER, ITEM_MUSHROOM, QPOWER, TILE, LevelTensors
-from pts_torchrl.envs.mario.params import MarioParams
+from pts_torchrl.facts import mario as _facts
+from pts_torchrl.facts.mario import FIRE, LARGE, N_ACTIONS, NO_ENEMY, SMALL, MarioParams  # noqa: F401
 
-# Keys of the 12 actions: 0 none, 1 L, 2 R, 3 J, 4 L+J, 5 R+J, 6 S, 7 L+S, 8 R+S, 9 J+S, 10 L+J+S, 11 R+J+S
-ACTION_KEYS = torch.tensor(
-    [
-        # left, right, jump, speed
-        [0, 0, 0, 0],
-        [1, 0, 0, 0],
-        [0, 1, 0, 0],
-        [0, 0, 1, 0],
-        [1, 0, 1, 0],
-        [0, 1, 1, 0],
-        [0, 0, 0, 1],
-        [1, 0, 0, 1],
-        [0, 1, 0, 1],
-        [0, 0, 1, 1],
-        [1, 0, 1, 1],
-        [0, 1, 1, 1],
-    ],
-    dtype=torch.bool,
-)
-N_ACTIONS = 12
-SMALL, LARGE, FIRE = 0, 1, 2
-NO_ENEMY = 10_000.0  # enemy_offset of a copy without a live, awake enemy
+ACTION_KEYS = torch.tensor(_facts.ACTION_KEYS, dtype=torch.bool)
+"""``[12, 4]`` bool: the keys (left, right, jump, speed) of each action (``facts/mario.py``)."""
 
 
 class MarioState(NamedTuple):

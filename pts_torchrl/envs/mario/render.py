@@ -26,7 +26,7 @@ from pts_torchrl.envs.mario.level import (
     TILE,
     MarioLevel,
 )
-from pts_torchrl.envs.mario.params import MarioParams
+from pts_torchrl.facts.mario import MarioParams
 from pts_torchrl.envs.mario.physics import FIRE, SMALL, MarioState
 
 VIEW_WIDTH = 320

@@ -4,15 +4,15 @@ every copy of that source.
 Numba stamps a cached function with the content hash of *its own* file, but a compiled function
 carries the code of every helper it calls: with the default stamp, editing only
 ``kernels/traces.py`` kept the cached ``agent._run_trial`` alive and the old code ran. Here every
-function defined in :data:`SOURCES` (the ``kernels`` package, the Mario numba step, the Mountain Car
-parameter files) is stamped with one hash of all of them, so an edit anywhere recompiles everything
+function defined in :data:`SOURCES` (the ``kernels`` package and the ``facts`` package, the only project
+code the kernels import) is stamped with one hash of all of them, so an edit anywhere recompiles everything
 that may include it.
 
 The builds live in a directory named by that hash, not by the files' location: ``$NUMBA_CACHE_DIR`` when set,
 else the user's numba cache (``~/.cache/numba`` on Linux), else the package's own ``__pycache__``. A second clone,
 a worktree or a CI checkout of the same source loads the first one's builds instead of compiling again (minutes
 on two cores); a build unused for :data:`STALE_AFTER_DAYS` is removed. Import this module before any of
-those files' decorators run (``kernels/_jit.py`` and ``envs/mario/physics_numba.py`` do). Where numba lacks the
+those files' decorators run (``kernels/_jit.py`` does). Where numba lacks the
 cache-locator API, :data:`CACHE` is ``False`` and the functions compile per process.
 """
 from __future__ import annotations
@@ -24,12 +24,11 @@ import shutil
 import time
 from pathlib import Path
 
-_ROOT = Path(__file__).resolve().parent
-SOURCES: tuple[Path, ...] = (*sorted((_ROOT / "kernels").glob("*.py")), _ROOT / "envs" / "mario" / "physics_numba.py",
-                             _ROOT / "envs" / "mountain_car.py", _ROOT / "envs" / "mountain_car_3d.py",
-                             Path(__file__).resolve())
-"""The files whose numba functions share one source stamp (with the env files whose ``*Params`` defaults the
-kernels compile in as constants)."""
+_ROOT = Path(__file__).resolve().parent.parent
+SOURCES: tuple[Path, ...] = (*sorted((_ROOT / "kernels").glob("*.py")), *sorted((_ROOT / "facts").glob("*.py")))
+"""The files whose numba functions share one source stamp: the ``kernels`` package and the ``facts`` it reads
+constants from. The kernels import nothing else of the project (pyproject.toml's import-linter contract), so
+every global a kernel compiles in comes from one of these files."""
 
 STALE_AFTER_DAYS = 30
 """A build directory of another source stamp unused this long is removed when a new one is made."""

@@ -1,16 +1,16 @@
 """One resolved, typed description of the agent of a run: what both engines build, decided once.
 
-:func:`describe` turns a :class:`~pts_torchrl.trainers.runs.RunSetup` (the config, the phase, the
-method) into an :class:`AgentSpec`; :class:`~pts_torchrl.trainers.runs.TorchRun` translates it into
-TensorDict modules and :class:`~pts_torchrl.trainers.fused_run.FusedRun` /
-:class:`~pts_torchrl.trainers.mario_fused_run.MarioFusedRun` into kernel arguments. Neither
+:func:`describe` turns a :class:`~pts_torchrl.experiments.runs.RunSetup` (the config, the phase, the
+method) into an :class:`AgentSpec`; :class:`~pts_torchrl.experiments.runs.TorchRun` translates it into
+TensorDict modules and :class:`~pts_torchrl.experiments.fused_run.FusedRun` /
+:class:`~pts_torchrl.experiments.mario_fused_run.MarioFusedRun` into kernel arguments. Neither
 re-decides anything: which shaping, whether selection is corrected, PPR's parameters, the learner's
 initial value and the trials' env seeds are read from here.
 
 Example:
     >>> import torch
     >>> from pts_torchrl.config import load_config
-    >>> from pts_torchrl.trainers.runs import RunSetup, RunSpec
+    >>> from pts_torchrl.experiments.runs import RunSetup, RunSpec
     >>> cfg = load_config("configs/cart_pole.yaml", "quick", ["transfer.pts.static=true"])
     >>> spec, source = RunSpec("target", 25, "pts+ppr", 7, 3), torch.zeros(20, 2, 468512)
     >>> agent = describe(RunSetup(cfg.target, cfg.target_learner("pts+ppr"), spec, cfg, source))
@@ -27,7 +27,7 @@ import torch
 from pts_torchrl.config.schema import EnvConfig, FeaturesConfig, LearnerConfig, MappingName, PPRConfig
 
 if TYPE_CHECKING:
-    from pts_torchrl.trainers.runs import RunSetup
+    from pts_torchrl.experiments.runs import RunSetup
 
 EpisodeEndSemantics = Literal["standard", "framework", "mario_code"]
 """The learner's ``episode_end`` resolved per domain: ``authors_code`` is the authors' RL framework on

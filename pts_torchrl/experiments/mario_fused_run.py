@@ -3,17 +3,17 @@ from __future__ import annotations
 
 import torch
 
-from pts_torchrl.envs.mario.physics import N_ACTIONS
-from pts_torchrl.kernels.mario_agent import MarioFusedAgent
+from pts_torchrl.envs.mario.physics import N_ACTIONS, mario_initial_state
+from pts_torchrl.kernels import MarioFusedAgent
 from pts_torchrl.modules.mappings import MarioDropEnemies
-from pts_torchrl.trainers.agent_spec import describe
-from pts_torchrl.trainers.factories import make_env, make_mapping
-from pts_torchrl.trainers.fused_run import ChunkedFusedRun, kernel_options
-from pts_torchrl.trainers.runs import RunSetup
+from pts_torchrl.experiments.agent_spec import describe
+from pts_torchrl.experiments.factories import make_env, make_mapping
+from pts_torchrl.experiments.fused_run import ChunkedFusedRun, kernel_options
+from pts_torchrl.experiments.runs import RunSetup
 
 
 class MarioFusedRun(ChunkedFusedRun):
-    """The same run as :class:`~pts_torchrl.trainers.runs.TorchRun` on Mario, computed by the fused kernel.
+    """The same run as :class:`~pts_torchrl.experiments.runs.TorchRun` on Mario, computed by the fused kernel.
 
     The config's ``max_episode_steps`` is the game's time limit (a time-out is a death, a termination);
     there is no trainer cap, as on the torch path (:class:`~pts_torchrl.trainers.mario_task.MarioTask`).
@@ -33,7 +33,8 @@ class MarioFusedRun(ChunkedFusedRun):
                           rho_a=mapping.reuse_actions.numpy(), rho_prob=mapping.reuse_probabilities.numpy())
         learner = agent.learner
         self.agent = MarioFusedAgent.create(
-            env.level_tensors, env.params, batch=agent.trials, algorithm=learner.kind, alpha=learner.alpha,
+            env.level_tensors, env.params, mario_initial_state(env.level_tensors, env.params, 1),
+            batch=agent.trials, algorithm=learner.kind, alpha=learner.alpha,
             gamma=learner.gamma, lmbda=learner.lmbda, epsilon=learner.epsilon, trace_threshold=learner.trace_threshold,
             **kwargs)
         self._start(agent)

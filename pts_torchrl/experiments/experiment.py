@@ -22,13 +22,13 @@ import torch
 from pts_torchrl.analysis.results import curve_rows, write_episodes
 from pts_torchrl.config import ConfigError, ExperimentConfig, check_memory, config_to_dict, dump_config
 from pts_torchrl.modules.artifact import load_source_policy, save_source_policy
-from pts_torchrl.trainers.blocks import Block, BlockResult, block_setup, drive
+from pts_torchrl.experiments.blocks import Block, BlockResult, block_setup, drive
 from pts_torchrl.trainers.checkpoint import load_checkpoint, save_atomic
 from pts_torchrl.trainers.deferred_stop import DeferredStop
-from pts_torchrl.trainers.factories import make_source_policy
-from pts_torchrl.trainers.fused_run import FusedRun
+from pts_torchrl.experiments.factories import make_source_policy
+from pts_torchrl.experiments.fused_run import FusedRun
 from pts_torchrl.trainers.results_dir import write_manifest
-from pts_torchrl.trainers.runs import RunSetup, RunSpec, TorchRun
+from pts_torchrl.experiments.runs import RunSetup, RunSpec, TorchRun
 
 
 def derived_seed(seed: int, label: str) -> int:
@@ -52,7 +52,7 @@ def make_run(setup: RunSetup):
     if setup.cfg.engine.backend != "fused":
         return TorchRun(setup)
     if setup.task.env.name == "mario":
-        from pts_torchrl.trainers.mario_fused_run import MarioFusedRun
+        from pts_torchrl.experiments.mario_fused_run import MarioFusedRun
 
         return MarioFusedRun(setup)
     return FusedRun(setup)

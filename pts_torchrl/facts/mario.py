@@ -1,9 +1,9 @@
-"""The constants of the Mario-like platformer, close to Infinite Mario Bros / Mario AI benchmark 0.1.9.
+"""The facts of the Mario-like platformer, close to Infinite Mario Bros / Mario AI benchmark 0.1.9: its
+constants (:class:`MarioParams`), tile kinds, action keys and the state abstraction's sizes, torch-free.
 
 Units are pixels and ticks (the benchmark runs 15 ticks per game second; one agent decision per
 tick). Positions are a body's bottom centre, y grows downward, tiles are 16 px.
 """
-
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -20,7 +20,7 @@ class MarioParams:
     higher); otherwise ``ya <- ya * air_damping + gravity``. Speeds under ``min_speed`` stop.
 
     Example:
-        >>> from pts_torchrl.envs.mario.params import MarioParams
+        >>> from pts_torchrl.facts.mario import MarioParams
         >>> MarioParams().points_win
         1024.0
         >>> MarioParams(time_limit=100).time_limit
@@ -74,3 +74,29 @@ class MarioParams:
     points_win: float = 1024.0
     points_hurt: float = -42.0
     points_death: float = -512.0
+
+
+# The level's tiles (``envs/mario/level.py``): 16 px; the kinds of a cell and of an enemy.
+TILE = 16
+EMPTY, GROUND, PIPE, COIN, BRICK, QCOIN, QPOWER, ITEM = range(8)
+N_KINDS = 8
+GOOMBA, KOOPA = 0, 1
+# Cell states: COIN/BRICK 1 present, 0 gone; QCOIN/QPOWER 1 unopened, 0 used (still solid);
+# ITEM 0 nothing, 1 mushroom, 2 fire flower.
+ITEM_MUSHROOM, ITEM_FLOWER = 1, 2
+
+# Keys of the 12 actions (left, right, jump, speed): 0 none, 1 L, 2 R, 3 J, 4 L+J, 5 R+J, 6 S, 7 L+S, 8 R+S,
+# 9 J+S, 10 L+J+S, 11 R+J+S
+ACTION_KEYS = ((0, 0, 0, 0), (1, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), (1, 0, 1, 0), (0, 1, 1, 0),
+               (0, 0, 0, 1), (1, 0, 0, 1), (0, 1, 0, 1), (0, 0, 1, 1), (1, 0, 1, 1), (0, 1, 1, 1))
+N_ACTIONS = 12
+SMALL, LARGE, FIRE = 0, 1, 2
+NO_ENEMY = 10_000.0  # enemy_offset of a copy without a live, awake enemy
+
+# The state abstraction (``envs/mario/abstraction.py``): enemies' cells of 13 px within 10 cells of Mario.
+CELL_PX = 13
+RADIUS = 10
+SIDE = 2 * RADIUS + 1
+NONE_CELL = SIDE * SIDE  # 441
+N_ENEMY_CELLS = NONE_CELL + 1  # 442
+N_STATES = 16 * N_ENEMY_CELLS  # 7072

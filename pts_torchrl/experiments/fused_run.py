@@ -8,11 +8,12 @@ import numpy as np
 import torch
 
 from pts_torchrl.envs.registry import FUSED_KERNELS
-from pts_torchrl.kernels import FusedAgent, kernel_mapping, make_tiles
-from pts_torchrl.trainers.agent_spec import AgentSpec, describe
+from pts_torchrl.kernels import FusedAgent, make_tiles
+from pts_torchrl.modules.mappings import kernel_mapping
+from pts_torchrl.experiments.agent_spec import AgentSpec, describe
 from pts_torchrl.trainers.draws import DrawStream
-from pts_torchrl.trainers.factories import make_env, make_mapping as make_torch_mapping
-from pts_torchrl.trainers.runs import RunSetup
+from pts_torchrl.experiments.factories import make_env, make_mapping as make_torch_mapping
+from pts_torchrl.experiments.runs import RunSetup
 
 NP_DTYPES = {"float32": np.float32, "float64": np.float64}
 
@@ -27,7 +28,7 @@ class ChunkedFusedRun:
     """What every fused run shares: the draw chunks, the outputs, ``advance``, results and state.
 
     Subclasses build ``self.agent`` (with ``allocate``, ``initial_action`` and ``run_chunk``) from the
-    :class:`~pts_torchrl.trainers.agent_spec.AgentSpec` and call :meth:`_start` with it.
+    :class:`~pts_torchrl.experiments.agent_spec.AgentSpec` and call :meth:`_start` with it.
     """
 
     def _start(self, agent: AgentSpec) -> None:
@@ -102,7 +103,7 @@ def kernel_options(agent: AgentSpec) -> dict:
 
 
 class FusedRun(ChunkedFusedRun):
-    """The same run as :class:`~pts_torchrl.trainers.runs.TorchRun`, computed by the fused kernels."""
+    """The same run as :class:`~pts_torchrl.experiments.runs.TorchRun`, computed by the fused kernels."""
 
     def __init__(self, setup: RunSetup) -> None:
         agent = describe(setup)

@@ -13,8 +13,8 @@ from pts_torchrl.envs.trial_generators import ENV_STREAM, trial_seeds
 from pts_torchrl.learners.td_lambda import TDLambda
 from pts_torchrl.modules import EpsilonGreedy, LinearQ, PolicyReuse, PolicyTransferShaping, StatePotentialShaping
 from pts_torchrl.modules.shaping import cart_pole_angle_potential
-from pts_torchrl.trainers.agent_spec import describe
-from pts_torchrl.trainers.factories import DTYPES, make_encoder, make_env, make_mapping, make_source_policy, make_task
+from pts_torchrl.experiments.agent_spec import describe
+from pts_torchrl.experiments.factories import DTYPES, make_encoder, make_env, make_mapping, make_source_policy, make_task
 from pts_torchrl.trainers.online import OnlineTrainer
 
 Phase = Literal["source", "target"]
