@@ -30,7 +30,7 @@ import numpy as np
 import torch
 
 from pts_torchrl.envs import CartPoleParams
-from pts_torchrl.kernels import FusedAgent, make_tiles
+from pts_torchrl.kernels import AgentOptions, FusedAgent, make_tiles
 from pts_torchrl.modules.mappings import kernel_mapping
 from pts_torchrl.modules import identity_mapping, mountain_car_3d_to_2d
 
@@ -62,23 +62,32 @@ def _chunk(gen: torch.Generator, rows: int, batch: int) -> np.ndarray:
 def build(case: str, batch: int, gen: torch.Generator, dtype):
     """The target agent of ``case`` and its q0."""
     if case == "mc2d_q_lambda":
-        return FusedAgent.create("mc2d", make_tiles(14, 10, MC_LO, MC_HI), batch=batch, algorithm="q_lambda",
-                                 alpha=0.1 / 14, gamma=1.0, lmbda=0.95, epsilon=0.1), -250.0
+        return FusedAgent.create("mc2d", make_tiles(14, 10, MC_LO, MC_HI),
+                                 AgentOptions("q_lambda", alpha=0.1 / 14, gamma=1.0, lmbda=0.95,
+                                              epsilon=0.1),
+                                 batch=batch), -250.0
     if case == "mc3d_sarsa_pts_ppr":
         src_tiles = make_tiles(14, 10, MC_LO, MC_HI)
-        src = FusedAgent.create("mc2d", src_tiles, batch=batch, algorithm="q_lambda", alpha=0.1 / 14, gamma=1.0,
-                                lmbda=0.95, epsilon=0.1)
+        src = FusedAgent.create("mc2d", src_tiles,
+                                AgentOptions("q_lambda", alpha=0.1 / 14, gamma=1.0, lmbda=0.95,
+                                             epsilon=0.1),
+                                batch=batch)
         w = _train(src, -250.0, 25, gen, dtype)
         tiles = make_tiles(14, 10, [MC_LO[0], MC_LO[1], MC_LO[0], MC_LO[1]], [MC_HI[0], MC_HI[1], MC_HI[0], MC_HI[1]])
-        return FusedAgent.create("mc3d", tiles, batch=batch, algorithm="sarsa_lambda", alpha=0.2 / 14, gamma=1.0,
-                                 lmbda=0.95, epsilon=0.05, shaping="dynamic", beta=0.5 / 14, source_weights=w,
-                                 source_tiles=src_tiles, mapping=MC3D_TO_2D, ppr_decay=0.99), -250.0
+        return FusedAgent.create("mc3d", tiles,
+                                 AgentOptions("sarsa_lambda", alpha=0.2 / 14, gamma=1.0, lmbda=0.95,
+                                              epsilon=0.05, shaping="dynamic", beta=0.5 / 14, ppr_decay=0.99),
+                                 batch=batch, source_weights=w, source_tiles=src_tiles, mapping=MC3D_TO_2D), -250.0
     tiles = make_tiles(32, 10, CP_LO, CP_HI)
-    src = FusedAgent.create("cart_pole", tiles, batch=batch, algorithm="q_lambda", alpha=0.05 / 32, gamma=1.0,
-                            lmbda=0.95, epsilon=0.05, shaping="state", potential_scale=100.0)
+    src = FusedAgent.create("cart_pole", tiles,
+                            AgentOptions("q_lambda", alpha=0.05 / 32, gamma=1.0, lmbda=0.95, epsilon=0.05,
+                                         shaping="state", potential_scale=100.0),
+                            batch=batch)
     w = _train(src, 0.0, 25, gen, dtype)
-    return FusedAgent.create("cart_pole", tiles, batch=batch, algorithm="q_lambda", alpha=0.05 / 32, gamma=1.0,
-                             lmbda=0.95, epsilon=0.05, params=HEAVY_CART_POLE, shaping="dynamic", beta=0.5 / 32,
+    return FusedAgent.create("cart_pole", tiles,
+                             AgentOptions("q_lambda", alpha=0.05 / 32, gamma=1.0, lmbda=0.95, epsilon=0.05,
+                                          shaping="dynamic", beta=0.5 / 32),
+                             batch=batch, params=HEAVY_CART_POLE,
                              source_weights=w, source_tiles=tiles, mapping=CP_IDENTITY), 0.0
 
 

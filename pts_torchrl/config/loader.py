@@ -301,15 +301,31 @@ def load_config(path: str | Path, profile: str | None = None,
     return cfg
 
 
+_ENV_OPTIONS = ("pole_mass", "level")
+"""The optional ``env`` fields; each env names those it takes (``CONFIG_OPTIONS``, envs/registry.py)."""
+
+
 def _validate_task(ctx: _Context, task: TaskConfig, key: str) -> None:
+    """The env's own rules (envs/registry.py: its ``CONFIG_OPTIONS``, ``START_MODES``, ``FEATURES``,
+    ``OBSERVATION_DIMS``), then the features'."""
+    from pts_torchrl.envs.registry import ENVS  # the envs import torch: only when validating
+
     env, features = task.env, task.features
-    if (env.pole_mass is None) == (env.name == "cart_pole"):
-        raise ctx.error(f"{key}.env.pole_mass", f"must be set for cart_pole and only for it (env {env.name!r})")
-    if (env.level is None) == (env.name == "mario"):
-        raise ctx.error(f"{key}.env.level", f"must be set for mario and only for it (env {env.name!r})")
-    if env.start == "uniform" and not env.name.startswith("mountain_car"):
-        raise ctx.error(f"{key}.env.start", f"'uniform' is a Mountain Car option; {env.name} allows 'fixed'")
-    wanted = "tabular" if env.name == "mario" else "tile_coding"
+    if env.name not in ENVS:
+        allowed = tuple(ENVS)
+        raise ctx.error(f"{key}.env.name", f"must be one of {', '.join(map(repr, allowed))}, got "
+                                           f"{short_repr(env.name)}{_suggest(str(env.name)[:80], allowed)}")
+    env_class = ENVS[env.name]
+    for option in _ENV_OPTIONS:
+        if (getattr(env, option) is None) == (option in env_class.CONFIG_OPTIONS):
+            takers = [name for name, cls in ENVS.items() if option in cls.CONFIG_OPTIONS]
+            raise ctx.error(f"{key}.env.{option}", f"must be set for {' and '.join(takers) or 'no env'} and only for "
+                                                   f"{'it' if len(takers) == 1 else 'them'} (env {env.name!r})")
+    if env.start not in env_class.START_MODES:
+        takers = [name for name, cls in ENVS.items() if env.start in cls.START_MODES]
+        raise ctx.error(f"{key}.env.start", f"{env.start!r} is an option of {', '.join(takers)}; {env.name} allows "
+                                            f"{', '.join(map(repr, env_class.START_MODES))}")
+    wanted = env_class.FEATURES
     if features.kind != wanted:
         raise ctx.error(f"{key}.features.kind", f"must be {wanted!r} for env {env.name!r}")
     if features.kind == "tabular":
@@ -318,9 +334,7 @@ def _validate_task(ctx: _Context, task: TaskConfig, key: str) -> None:
     else:
         if features.n_states is not None:
             raise ctx.error(f"{key}.features.n_states", "is for tabular features only; use null")
-        from pts_torchrl.envs.registry import ENVS  # the envs import torch: only when validating
-
-        dims = ENVS[env.name].OBSERVATION_DIMS
+        dims = env_class.OBSERVATION_DIMS
         if len(features.ranges) != dims:
             raise ctx.error(f"{key}.features.ranges",
                             f"must hold {dims} [lo, hi] pairs for {env.name}, got {len(features.ranges)}")
@@ -369,7 +383,12 @@ def _validate(ctx: _Context, cfg: ExperimentConfig) -> None:
 
 def _validate_fused(ctx: _Context, cfg: ExperimentConfig) -> None:
     """Refuse what the fused engine cannot run, rather than run it differently from the torch path."""
+    from pts_torchrl.envs.registry import FUSED_KERNELS
+
     for key, task in (("source", cfg.source), ("target", cfg.target)):
+        if task.env.name not in FUSED_KERNELS and task.env.name != "mario":
+            raise ctx.error(f"{key}.env.name", f"{task.env.name!r} needs engine.backend: torch (the fused backend "
+                                               f"runs {', '.join([*FUSED_KERNELS, 'mario'])})")
         if task.env.start != "fixed":
             raise ctx.error(f"{key}.env.start", f"{task.env.start!r} needs engine.backend: torch (the fused "
                                                 "backend runs fixed starts)")

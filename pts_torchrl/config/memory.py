@@ -4,7 +4,7 @@ Runs are sequential, so the peak is the largest run: its Q table ``[B, A, F]`` (
 PTS) and the loaded source table, twice (the checkpoint copies them), the lazily applied traces (one
 live visit per feature and table, 8 bytes, plus the rings ``[B, L, n_active]`` of visits and the per-step
 prefix sums and cuts, ``L`` the updates until ``(gamma lambda)^L`` falls under the threshold), two draw
-chunks ``[T, B, 2, 6]`` float64 and the ``[B, episodes]`` results; plus, at the end, the
+chunks ``[T, B, 2, N_DRAWS]`` float64 and the ``[B, episodes]`` results; plus, at the end, the
 ``episodes.csv`` rows of every run (about 300 bytes each in Python).
 """
 from __future__ import annotations
@@ -12,8 +12,10 @@ from __future__ import annotations
 import math
 import os
 
-from pts_torchrl.config.yaml_io import ConfigError
 from pts_torchrl.config.schema import ExperimentConfig, FeaturesConfig, LearnerConfig, TaskConfig
+from pts_torchrl.config.yaml_io import ConfigError
+from pts_torchrl.facts.draw_slots import N_DRAWS
+from pts_torchrl.facts.traces import trace_length
 
 __all__ = ["available_memory", "check_memory", "estimate_memory"]
 
@@ -28,10 +30,12 @@ def _features(features: FeaturesConfig, n_dims: int) -> int:
 
 
 def _trace_steps(learner: LearnerConfig) -> int:
-    decay = learner.gamma * learner.lmbda
-    if decay <= 0.0 or decay >= 1.0 or learner.trace_threshold >= 1.0:
-        return 10_000 if decay >= 1.0 else 1
-    return min(10_000, 1 + math.ceil(math.log(learner.trace_threshold) / math.log(decay)))
+    """``L``, the updates one trace visit receives (the engines' own :func:`~pts_torchrl.facts.traces.trace_length`;
+    its longest, 10,000, where the traces would live longer: the config refuses those elsewhere)."""
+    try:
+        return trace_length(learner.gamma * learner.lmbda, learner.trace_threshold)
+    except ValueError:
+        return 10_000
 
 
 def _table(task: TaskConfig, batch: int, itemsize: int) -> tuple[int, str]:
@@ -45,7 +49,7 @@ def _table(task: TaskConfig, batch: int, itemsize: int) -> tuple[int, str]:
 def estimate_memory(cfg: ExperimentConfig) -> tuple[int, str]:
     """Bytes at the peak of the experiment and the largest item, e.g. ``(6.6e12, "mountain_car_3d Q table [...]")``."""
     batch, itemsize = cfg.trials, 4 if cfg.engine.dtype == "float32" else 8
-    draws = 2 * cfg.engine.chunk_steps * batch * 2 * 6 * 8
+    draws = 2 * cfg.engine.chunk_steps * batch * 2 * N_DRAWS * 8
     source, source_name = _table(cfg.source, batch, itemsize)
     target, target_name = _table(cfg.target, batch, itemsize)
     transfer = any(m != "base" for m in cfg.transfer.methods)
@@ -63,7 +67,7 @@ def estimate_memory(cfg: ExperimentConfig) -> tuple[int, str]:
     rows = batch * (cfg.source.episodes + len(cfg.transfer.source_episodes) * len(cfg.transfer.methods)
                     * cfg.target.episodes) * _ROW_BYTES
     largest = max((source, source_name), (target, target_name), (draws, f"draw chunks [{cfg.engine.chunk_steps}, "
-                  f"{batch}, 2, 6]"), (rows, "the episodes.csv rows"))
+                  f"{batch}, 2, {N_DRAWS}]"), (rows, "the episodes.csv rows"))
     return max(peak_source, peak_target, rows), largest[1]
 
 

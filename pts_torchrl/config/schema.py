@@ -22,7 +22,8 @@ from typing import Any, Literal
 
 Engine = Literal["fused", "torch"]
 Dtype = Literal["float32", "float64"]
-# EnvName and MappingName: the names of envs/registry.py's ENVS and MAPPING_ENVS (tests/envs/test_env_registry.py)
+# EnvName and MappingName: the names of envs/registry.py's paper envs and MAPPING_ENVS
+# (tests/envs/test_env_registry.py); an env config takes any registered name (register_env)
 EnvName = Literal["mountain_car_2d", "mountain_car_3d", "cart_pole", "mario"]
 StartKind = Literal["fixed", "uniform"]
 FeatureKind = Literal["tile_coding", "tabular"]
@@ -80,7 +81,8 @@ class EnvConfig:
     """One task's environment (SPEC 2).
 
     Attributes:
-        name: which environment.
+        name: which environment: one of :data:`EnvName`, or a name given by
+            :func:`~pts_torchrl.envs.registry.register_env`.
         max_episode_steps: the episode cap, a truncation (Mario: 3000 ticks, a time-out).
         start: ``fixed`` (SPEC default start) or ``uniform`` (the SPEC's random-start option;
             Mountain Car only).
@@ -88,7 +90,7 @@ class EnvConfig:
         level: Mario only: the level options.
     """
 
-    name: EnvName
+    name: str
     max_episode_steps: int = _field(lo=1)
     start: StartKind = "fixed"
     pole_mass: float | None = _field(None, lo=0.0, lo_open=True)

@@ -79,7 +79,29 @@ class BatchedClassicControlEnv(EnvBase):
 
     :attr:`backend` (``"auto"`` by default) chooses how :meth:`physics` and ``step`` run the dynamics: the fused
     engine's compiled physics for float64 states on the CPU, or :meth:`_physics`'s torch operations.
+
+    A subclass states its facts as class attributes (``N_ACTIONS``, ``OBSERVATION_DIMS``, ``EPISODE_CAP``,
+    ``PHYSICS_ID`` where a compiled twin exists) and what a config may set (:attr:`START_MODES`,
+    :attr:`CONFIG_OPTIONS`, :attr:`FEATURES`); registered by name (:func:`pts_torchrl.envs.registry.register_env`)
+    it runs from a config on the torch path with no other file changed.
     """
+
+    START_MODES: tuple[str, ...] = ("fixed",)
+    """The ``env.start`` values a config may choose for this env."""
+    CONFIG_OPTIONS: tuple[str, ...] = ()
+    """The optional ``env`` config fields this env takes as keyword arguments (``pole_mass``, ``level``); the
+    config must set exactly these."""
+    FEATURES = "tile_coding"
+    """The ``features.kind`` of this env's observation."""
+
+    @classmethod
+    def from_config(cls, cfg, *, batch_size: int, seed: int | Sequence[int] | None, dtype: torch.dtype,
+                    device: torch.device | str = "cpu") -> BatchedClassicControlEnv:
+        """This env as an env config says (:class:`~pts_torchrl.config.schema.EnvConfig`: its
+        ``max_episode_steps``, ``start`` and the fields named in :attr:`CONFIG_OPTIONS`)."""
+        options = {name: getattr(cfg, name) for name in cls.CONFIG_OPTIONS}
+        return cls(batch_size=batch_size, seed=seed, dtype=dtype, device=device,
+                   max_episode_steps=cfg.max_episode_steps, start=cfg.start, **options)
 
     def __init__(
         self,

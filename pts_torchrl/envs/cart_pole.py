@@ -169,7 +169,9 @@ class CartPoleEnv(BatchedClassicControlEnv):
     OBSERVATION_DIMS = OBSERVATION_DIMS
     EPISODE_CAP = EPISODE_CAP
     PHYSICS_ID = CART_POLE
-    """Facts read by the config, the memory estimate and the fused engine (``envs/registry.py``)."""
+    CONFIG_OPTIONS = ("pole_mass",)
+    """Facts (``facts/cart_pole.py``) read by the config, the memory estimate and the fused engine
+    (``envs/registry.py``); ``PHYSICS_ID`` names the compiled physics of the same dynamics (``facts/envs.py``)."""
 
     def __init__(
         self,

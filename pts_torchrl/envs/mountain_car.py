@@ -123,6 +123,7 @@ class MountainCarEnv(BatchedClassicControlEnv):
     N_ACTIONS = N_ACTIONS
     OBSERVATION_DIMS = OBSERVATION_DIMS
     EPISODE_CAP = EPISODE_CAP
+    START_MODES = ("fixed", "uniform")
     PHYSICS_ID = MC2D
     """Facts read by the config, the memory estimate and the fused engine (``envs/registry.py``)."""
 

@@ -148,6 +148,7 @@ class MountainCar3DEnv(BatchedClassicControlEnv):
     N_ACTIONS = N_ACTIONS
     OBSERVATION_DIMS = OBSERVATION_DIMS
     EPISODE_CAP = EPISODE_CAP
+    START_MODES = ("fixed", "uniform")
     PHYSICS_ID = MC3D
     """Facts read by the config, the memory estimate and the fused engine (``envs/registry.py``)."""
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 import torch
 
 from pts_torchrl.config.schema import EnvConfig, FeaturesConfig
-from pts_torchrl.envs import CartPoleEnv, MountainCar3DEnv, MountainCarEnv
+from pts_torchrl.envs.registry import ENVS
 from pts_torchrl.modules import InterTaskMapping, LinearQ, TabularEncoder, TileCoder, identity_mapping, mountain_car_3d_to_2d
 from pts_torchrl.modules.mappings import mario_drop_enemies
 from pts_torchrl.modules.source_policy import GreedySourcePolicy
@@ -13,28 +13,15 @@ DTYPES = {"float32": torch.float32, "float64": torch.float64}
 
 
 def make_env(cfg: EnvConfig, batch: int, seed: int | list[int], dtype: torch.dtype, device: str = "cpu"):
-    """The batched TorchRL environment of an :class:`EnvConfig` with ``batch`` copies (``seed``: one, or one per copy).
+    """The batched TorchRL environment of an :class:`EnvConfig` with ``batch`` copies (``seed``: one, or one per copy):
+    the registered env class's ``from_config`` (:mod:`pts_torchrl.envs.registry`).
 
     Mario: ``max_episode_steps`` is the game's own time limit (a time-out is a death, a termination).
     """
-    if cfg.name == "mario":
-        from pts_torchrl.envs.mario import MarioEnv
-
-        level = cfg.level
-        return MarioEnv(batch_size=batch, seed=seed if isinstance(seed, int) else None, device=device,
-                        level_seed=level.seed, difficulty=level.difficulty, level_length=level.length,
-                        enemies=level.enemies, gaps=level.gaps,
-                        time_limit=cfg.max_episode_steps)
-    common = dict(batch_size=batch, seed=seed, dtype=dtype, device=device, max_episode_steps=cfg.max_episode_steps,
-                  start=cfg.start)
-    if cfg.name == "mountain_car_2d":
-        return MountainCarEnv(**common)
-    if cfg.name == "mountain_car_3d":
-        return MountainCar3DEnv(**common)
-    if cfg.name == "cart_pole":
-        return CartPoleEnv(pole_mass=cfg.pole_mass if cfg.pole_mass is not None else 0.1, **common)
-    raise ValueError(f"environment {cfg.name!r} has no factory yet; known: mountain_car_2d, mountain_car_3d, cart_pole, "
-                     "mario")
+    if cfg.name not in ENVS:
+        raise ValueError(f"environment {cfg.name!r} is not registered; known: {', '.join(ENVS)} "
+                         "(pts_torchrl.envs.registry.register_env adds one)")
+    return ENVS[cfg.name].from_config(cfg, batch_size=batch, seed=seed, dtype=dtype, device=device)
 
 
 def make_task(env, encoder):

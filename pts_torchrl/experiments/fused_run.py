@@ -8,7 +8,7 @@ import numpy as np
 import torch
 
 from pts_torchrl.envs.registry import FUSED_KERNELS
-from pts_torchrl.kernels import FusedAgent, make_tiles
+from pts_torchrl.kernels import AgentOptions, FusedAgent, make_tiles
 from pts_torchrl.modules.mappings import kernel_mapping
 from pts_torchrl.experiments.agent_spec import AgentSpec, describe
 from pts_torchrl.trainers.draws import DrawStream
@@ -96,10 +96,15 @@ class ChunkedFusedRun:
         self.chunk, self.finished = state["chunk"].numpy().copy(), state["finished"]
 
 
-def kernel_options(agent: AgentSpec) -> dict:
-    """The shaping, PTS and PPR arguments both fused agents' ``create`` take, from the agent description."""
-    return dict(shaping=agent.shaping, beta=agent.beta, corrected_selection=agent.corrected_selection,
-                ppr_decay=None if agent.ppr is None else agent.ppr.decay, episode_end=agent.episode_end)
+def agent_options(agent: AgentSpec, cap: int | None) -> AgentOptions:
+    """The fused engines' options record of the agent description (``cap``: the trainer's episode cap, ``None``
+    for the env's own)."""
+    learner = agent.learner
+    return AgentOptions(
+        learner.kind, alpha=learner.alpha, gamma=learner.gamma, lmbda=learner.lmbda, epsilon=learner.epsilon,
+        trace_threshold=learner.trace_threshold, shaping=agent.shaping, beta=agent.beta,
+        potential_scale=agent.potential_scale, corrected_selection=agent.corrected_selection,
+        ppr_decay=None if agent.ppr is None else agent.ppr.decay, episode_end=agent.episode_end, cap=cap)
 
 
 class FusedRun(ChunkedFusedRun):
@@ -113,18 +118,13 @@ class FusedRun(ChunkedFusedRun):
         if agent.env.start != "fixed":
             raise ValueError("the fused engine runs fixed starts only; use engine.backend=torch for start: uniform")
         env = make_env(agent.env, agent.trials, agent.env_seeds, torch.float64)
-        kwargs = kernel_options(agent)
+        source = {}
         if agent.uses_source:
             n_dims = len(agent.source_features.ranges)
             mapping = kernel_mapping(make_torch_mapping(agent.mapping, env.n_actions), n_dims)
-            kwargs.update(source_weights=np.ascontiguousarray(agent.source_weights.numpy()),
+            source = dict(source_weights=np.ascontiguousarray(agent.source_weights.numpy()),
                           source_tiles=_tiles(agent.source_features), mapping=mapping)
-        if agent.shaping == "state":
-            kwargs.update(potential_scale=agent.potential_scale, potential_dim=2)
-        learner = agent.learner
-        self.agent = FusedAgent.create(
-            FUSED_KERNELS[agent.env.name], _tiles(agent.features), batch=agent.trials, algorithm=learner.kind,
-            alpha=learner.alpha, gamma=learner.gamma, lmbda=learner.lmbda, epsilon=learner.epsilon,
-            trace_threshold=learner.trace_threshold, params=env.params,
-            cap=agent.env.max_episode_steps, start=env.start_states().numpy(), **kwargs)
+        self.agent = FusedAgent.create(FUSED_KERNELS[agent.env.name], _tiles(agent.features),
+                                       agent_options(agent, agent.env.max_episode_steps), batch=agent.trials,
+                                       params=env.params, start=env.start_states().numpy(), **source)
         self._start(agent)

@@ -8,7 +8,7 @@ from pts_torchrl.kernels import MarioFusedAgent
 from pts_torchrl.modules.mappings import MarioDropEnemies
 from pts_torchrl.experiments.agent_spec import describe
 from pts_torchrl.experiments.factories import make_env, make_mapping
-from pts_torchrl.experiments.fused_run import ChunkedFusedRun, kernel_options
+from pts_torchrl.experiments.fused_run import ChunkedFusedRun, agent_options
 from pts_torchrl.experiments.runs import RunSetup
 
 
@@ -24,17 +24,14 @@ class MarioFusedRun(ChunkedFusedRun):
         if agent.env.name != "mario" or agent.features.kind != "tabular":
             raise ValueError("MarioFusedRun runs the tabular Mario tasks")
         env = make_env(agent.env, agent.trials, agent.env_seeds, torch.float64)
-        kwargs = kernel_options(agent)
+        source = {}
         if agent.uses_source:
             mapping = make_mapping(agent.mapping, N_ACTIONS)
             if len(mapping.state_maps) != 1 or not isinstance(mapping.state_maps[0], MarioDropEnemies):
                 raise ValueError("the fused Mario path needs the mario_drop_enemies mapping")
-            kwargs.update(source_weights=agent.source_weights.numpy(), chi_a=mapping.action_map.numpy(),
+            source = dict(source_weights=agent.source_weights.numpy(), chi_a=mapping.action_map.numpy(),
                           rho_a=mapping.reuse_actions.numpy(), rho_prob=mapping.reuse_probabilities.numpy())
-        learner = agent.learner
         self.agent = MarioFusedAgent.create(
             env.level_tensors, env.params, mario_initial_state(env.level_tensors, env.params, 1),
-            batch=agent.trials, algorithm=learner.kind, alpha=learner.alpha,
-            gamma=learner.gamma, lmbda=learner.lmbda, epsilon=learner.epsilon, trace_threshold=learner.trace_threshold,
-            **kwargs)
+            agent_options(agent, None), batch=agent.trials, **source)
         self._start(agent)

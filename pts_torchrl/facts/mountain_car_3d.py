@@ -1,12 +1,15 @@
-"""The facts of Mountain Car 3D (Taylor, Kuhlmann & Stone 2008, RL-Library): its constants and sizes, torch-free.
+"""The facts of Mountain Car 3D (Taylor, Kuhlmann & Stone 2008, RL-Library), torch-free: its constants and sizes;
+each axis follows Mountain Car's law (:class:`~pts_torchrl.facts.mountain_car.MountainCarLaw`).
 
-The env (``pts_torchrl/envs/mountain_car_3d.py``) and the compiled physics (``pts_torchrl/kernels/physics.py``) both read
-them here.
+The env (``pts_torchrl/envs/mountain_car_3d.py``) and the compiled physics (``pts_torchrl/kernels/physics.py``)
+both read them here.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+
+from pts_torchrl.facts.mountain_car import MountainCarLaw
 
 N_ACTIONS = 5
 OBSERVATION_DIMS = 4
@@ -15,15 +18,9 @@ EPISODE_CAP = 4000
 
 
 @dataclass(frozen=True)
-class MountainCar3DParams:
+class MountainCar3DParams(MountainCarLaw):
     """Constants of Mountain Car 3D (Taylor, Kuhlmann & Stone 2008); the defaults are the paper's."""
 
-    min_position: float = -1.2
-    max_position: float = 0.6
-    max_speed: float = 0.07
-    goal_position: float = 0.5
-    force: float = 0.001
-    gravity: float = 0.0025
     start_position: float = -math.pi / 6
     start_offset_range: float = 0.005
     uniform_start_low: float = -1.2

@@ -7,7 +7,8 @@ write numpy views of the tensors' memory in place, run over a batch's rows or a 
 return status codes; custom operators would add a dispatcher call and schema per step for no device they could
 serve (numba is CPU-only), and the GPU path is torch operations anyway.
 
-- The fused engine: :class:`FusedAgent` / :class:`FusedState` (classic control), :class:`MarioFusedAgent`,
+- The fused engine: :class:`FusedAgent` / :class:`FusedState` (classic control), :class:`MarioFusedAgent`, both
+  built from an :class:`AgentOptions` record,
   :func:`allocate_traces`, :func:`start_states`, the tile coder's :class:`TileParams` / :func:`make_tiles`.
 - The torch path's compiled rows (``backend="auto"``, :mod:`pts_torchrl.kernels.backends`): :func:`tile_rows`,
   :func:`epsilon_greedy_rows`, :func:`env_rows` with :func:`env_params`, the lazily applied traces' step
@@ -16,6 +17,7 @@ serve (numba is CPU-only), and the GPU path is torch operations anyway.
 """
 from __future__ import annotations
 
+from pts_torchrl.facts.agent_options import AgentOptions
 from pts_torchrl.facts.mappings import Mapping
 from pts_torchrl.kernels.backends import Backend, check_backend, runs_compiled
 from pts_torchrl.kernels.fused import FusedAgent, FusedState, allocate_traces, start_states
@@ -32,7 +34,7 @@ from pts_torchrl.kernels.traces import LazyTraces as TraceArrays
 from pts_torchrl.kernels.traces import materialize_kernel
 
 __all__ = [
-    "Backend", "FusedAgent", "FusedState", "HAS_NAN", "Mapping", "MarioFusedAgent", "NOT_FINITE", "OUT_OF_RANGE",
+    "AgentOptions", "Backend", "FusedAgent", "FusedState", "HAS_NAN", "Mapping", "MarioFusedAgent", "NOT_FINITE", "OUT_OF_RANGE",
     "TRACE_DUPLICATE", "TRACE_OUT_OF_RANGE", "TileParams", "TraceArrays", "allocate_traces", "check_backend",
     "env_params", "env_rows", "epsilon_greedy_rows", "finish_step", "make_tiles", "mario_tick_constants",
     "mario_tick_kernel", "materialize_kernel", "read_value", "read_values", "runs_compiled", "start_step",

@@ -7,10 +7,10 @@ tensors. The loop is the agent-step contract of docs/architecture.md, run by ``a
 Example (Mountain Car 2D, Watkins Q(lambda), SPEC section 3):
 
 >>> import numpy as np
->>> from pts_torchrl.kernels import FusedAgent, make_tiles
+>>> from pts_torchrl.kernels import AgentOptions, FusedAgent, make_tiles
 >>> tiles = make_tiles(14, 10, [-1.2, -0.07], [0.6, 0.07])
->>> agent = FusedAgent.create("mc2d", tiles, batch=4, algorithm="q_lambda", alpha=0.1 / 14, gamma=1.0,
-...                           lmbda=0.95, epsilon=0.1)
+>>> options = AgentOptions("q_lambda", alpha=0.1 / 14, gamma=1.0, lmbda=0.95, epsilon=0.1)
+>>> agent = FusedAgent.create("mc2d", tiles, options, batch=4)
 >>> st = agent.allocate(initial_value=-250.0)
 >>> rng = np.random.default_rng(0)
 >>> agent.initial_action(st, rng.random((4, 6)))
@@ -27,6 +27,7 @@ from typing import Literal
 
 import numpy as np
 
+from pts_torchrl.facts.agent_options import AgentOptions
 from pts_torchrl.facts.draw_slots import N_DRAWS
 from pts_torchrl.facts.mappings import Mapping, identity_tables
 from pts_torchrl.facts.mountain_car import MountainCarParams
@@ -44,9 +45,6 @@ from pts_torchrl.kernels.traces import LazyTraces
 from pts_torchrl.kernels.value_checks import check_state_values
 
 EnvName = Literal["mc2d", "mc3d", "cart_pole"]
-Algorithm = Literal["q_lambda", "sarsa_lambda"]
-Shaping = Literal["none", "dynamic", "static", "state"]
-EpisodeEnd = Literal["standard", "framework", "mario_code"]
 
 ENV_IDS = {"mc2d": MC2D, "mc3d": MC3D, "cart_pole": CART_POLE}
 _SHAPING_IDS = {"none": SHAPING_NONE, "dynamic": SHAPING_DYNAMIC, "static": SHAPING_STATIC,
@@ -141,42 +139,27 @@ class FusedAgent:
         cls,
         env: EnvName,
         tiles: TileParams,
+        options: AgentOptions,
         *,
         batch: int,
-        algorithm: Algorithm,
-        alpha: float,
-        gamma: float,
-        lmbda: float,
-        epsilon: float,
-        trace_threshold: float = 1e-3,
         params=None,
-        cap: int | None = None,
         start: np.ndarray | None = None,
-        shaping: Shaping = "none",
-        beta: float = 0.0,
-        potential_scale: float = 100.0,
-        potential_dim: int = 2,
         source_weights: np.ndarray | None = None,
         source_tiles: TileParams | None = None,
         mapping: Mapping | None = None,
-        ppr_decay: float | None = None,
-        corrected_selection: bool = False,
-        episode_end: EpisodeEnd = "standard",
     ) -> FusedAgent:
-        """``shaping``: "dynamic" PTS, "static" PTS (``Phi = R_pi``) or "state" (``scale (pi - |s_dim|)``).
-        PTS and PPR need ``source_weights`` ``[B, A_src, F_src]``, ``source_tiles`` and ``mapping``;
-        ``ppr_decay`` enables PPR. ``params``: the env's ``*Params`` (default: its defaults; Heavy Cart Pole
-        ``CartPoleParams(pole_mass=1.0)``); ``cap`` defaults to the env's ``EPISODE_CAP`` and ``start`` to
-        ``start_states(env, batch)``. ``episode_end``: ``standard`` or the authors' ``framework`` / ``mario_code``
-        (:mod:`pts_torchrl.kernels.step`, docs/authors_code.md)."""
-        eid = ENV_IDS[env]
+        """The agent of ``options`` (:class:`~pts_torchrl.facts.agent_options.AgentOptions`: learner, shaping,
+        selection, PPR, episode end, cap) on ``env`` with ``tiles``, for ``batch`` trials. PTS and PPR need
+        ``source_weights`` ``[B, A_src, F_src]``, ``source_tiles`` and ``mapping``. ``params``: the env's
+        ``*Params`` (default: its defaults; Heavy Cart Pole ``CartPoleParams(pole_mass=1.0)``); ``start`` defaults
+        to ``start_states(env, batch)``, ``options.cap`` to the env's ``EPISODE_CAP``."""
+        o, eid = options, ENV_IDS[env]
         if tiles.dim != STATE_DIM[eid]:
             raise ValueError(f"{env} has {STATE_DIM[eid]} state dimensions, the tile coder {tiles.dim}")
         start = start_states(env, batch) if start is None else np.ascontiguousarray(start, dtype=np.float64)
         if start.shape != (batch, STATE_DIM[eid]):
             raise ValueError(f"start must have shape {(batch, STATE_DIM[eid])}, got {start.shape}")
-        needs_source = shaping in ("dynamic", "static") or ppr_decay is not None
-        if needs_source:
+        if o.uses_source:
             if source_weights is None or source_tiles is None or mapping is None:
                 raise ValueError("PTS and PPR need source_weights, source_tiles and mapping")
             if source_weights.shape[0] != batch or source_weights.shape[2] != source_tiles.n_features:
@@ -186,16 +169,16 @@ class FusedAgent:
             m = identity_tables(N_ACTIONS[eid], 1)
             source = SourceParams(np.zeros((batch, 1, 1)), make_tiles(1, 1, [0.0], [1.0]), m.chi_dims,
                                   m.chi_cum, np.zeros(N_ACTIONS[eid], np.int64), m.rho_a[:1], m.rho_cum[:1])
-        learner = LearnerParams(algorithm == "sarsa_lambda", float(alpha), float(gamma), float(lmbda),
-                                float(epsilon), float(trace_threshold), bool(corrected_selection),
-                                episode_end_id(episode_end))
+        learner = LearnerParams(o.algorithm == "sarsa_lambda", float(o.alpha), float(o.gamma), float(o.lmbda),
+                                float(o.epsilon), float(o.trace_threshold), bool(o.corrected_selection),
+                                episode_end_id(o.episode_end))
         return cls(
-            EnvParams(eid, int(EPISODE_CAP[eid] if cap is None else cap), env_params(eid, params), start),
+            EnvParams(eid, int(EPISODE_CAP[eid] if o.cap is None else o.cap), env_params(eid, params), start),
             tiles,
             learner,
-            ShapingParams(_SHAPING_IDS[shaping], float(beta), float(potential_scale), int(potential_dim)),
+            ShapingParams(_SHAPING_IDS[o.shaping], float(o.beta), float(o.potential_scale), int(o.potential_dim)),
             source,
-            None if ppr_decay is None else float(ppr_decay),
+            None if o.ppr_decay is None else float(o.ppr_decay),
         )
 
     def allocate(self, dtype=np.float64, initial_value: float = 0.0, psi0: float = 1.0) -> FusedState:

@@ -26,6 +26,7 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
+from pts_torchrl.facts.agent_options import AgentOptions
 from pts_torchrl.facts.draw_slots import N_DRAWS, NEXT, RESET, U_ACTION, U_EXPLORE, U_REUSE, U_RHO, U_TIE
 from pts_torchrl.facts.mario import N_ACTIONS, N_STATES, MarioParams
 from pts_torchrl.kernels._jit import leaf
@@ -264,9 +265,9 @@ class MarioFusedAgent:
         >>> from pts_torchrl.envs.mario.physics import mario_initial_state
         >>> p = MarioParams(time_limit=50)
         >>> level = level_tensors(generate_level(0, length=40, enemies=False), p)
-        >>> agent = MarioFusedAgent.create(level, p, mario_initial_state(level, p, 1),
-        ...                                batch=2, algorithm="q_lambda", alpha=0.01, gamma=0.9, lmbda=0.5,
-        ...                                epsilon=0.05)
+        >>> from pts_torchrl.kernels import AgentOptions
+        >>> options = AgentOptions("q_lambda", alpha=0.01, gamma=0.9, lmbda=0.5, epsilon=0.05)
+        >>> agent = MarioFusedAgent.create(level, p, mario_initial_state(level, p, 1), options, batch=2)
         >>> st = agent.allocate()
         >>> rng = np.random.default_rng(0)
         >>> agent.initial_action(st, rng.random((2, 6)))
@@ -313,23 +314,19 @@ class MarioFusedAgent:
         return q, p
 
     @classmethod
-    def create(cls, level, params: MarioParams, initial_state, *, batch: int, algorithm: str, alpha: float,
-               gamma: float, lmbda: float, epsilon: float, trace_threshold: float = 1e-3, cap: int | None = None,
-               shaping: str = "none", beta: float = 0.0, corrected_selection: bool = False,
+    def create(cls, level, params: MarioParams, initial_state, options: AgentOptions, *, batch: int,
                source_weights: np.ndarray | None = None, chi_a: np.ndarray | None = None,
-               rho_a: np.ndarray | None = None, rho_prob: np.ndarray | None = None,
-               ppr_decay: float | None = None, episode_end: str = "standard") -> MarioFusedAgent:
-        """``shaping``: "none", "dynamic" PTS or "static" PTS (``Phi = R_pi``); PTS and PPR (``ppr_decay``)
-        need ``source_weights`` ``[B, A_src, 7072]``; ``chi_a``, ``rho_a``, ``rho_prob`` default to identity.
-        ``initial_state`` is the level's start (one copy's :class:`~pts_torchrl.envs.mario.physics.MarioState`).
-        ``cap`` is an extra trainer cap (truncation); ``None``: the game's time limit ends episodes.
-        ``episode_end``: ``standard`` or the authors' ``mario_code`` (docs/authors_code.md)."""
-        if algorithm not in ("q_lambda", "sarsa_lambda"):
-            raise ValueError(f"unknown algorithm {algorithm!r}")
-        if shaping not in _SHAPING_IDS:
-            raise ValueError(f"shaping must be one of {sorted(_SHAPING_IDS)}, got {shaping!r}")
-        needs_source = shaping != "none" or ppr_decay is not None
-        if needs_source:
+               rho_a: np.ndarray | None = None, rho_prob: np.ndarray | None = None) -> MarioFusedAgent:
+        """The agent of ``options`` (:class:`~pts_torchrl.facts.agent_options.AgentOptions`; ``shaping`` "none",
+        "dynamic" or "static", ``episode_end`` ``standard`` or ``mario_code``) on ``level``, for ``batch`` trials.
+        PTS and PPR need ``source_weights`` ``[B, A_src, 7072]``; ``chi_a``, ``rho_a``, ``rho_prob`` default to
+        identity. ``initial_state`` is the level's start (one copy's
+        :class:`~pts_torchrl.envs.mario.physics.MarioState`). ``options.cap`` is an extra trainer cap
+        (truncation); ``None``: the game's time limit ends episodes."""
+        o = options
+        if o.shaping not in _SHAPING_IDS:
+            raise ValueError(f"shaping must be one of {sorted(_SHAPING_IDS)}, got {o.shaping!r}")
+        if o.uses_source:
             if source_weights is None:
                 raise ValueError("PTS and PPR need source_weights")
             if source_weights.shape[0] != batch or source_weights.shape[2] != N_STATES:
@@ -347,12 +344,13 @@ class MarioFusedAgent:
             raise ValueError("chi_a must map the 12 target actions, rho_a every source action")
         source = MarioSourceParams(weights, np.ascontiguousarray(chi_a, dtype=np.int64),
                                    np.ascontiguousarray(rho_a, dtype=np.int64), np.ascontiguousarray(rho_cum))
-        learner = MarioLearnerParams(algorithm == "sarsa_lambda", float(alpha), float(gamma), float(lmbda),
-                                     float(epsilon), float(trace_threshold), bool(corrected_selection),
-                                     _SHAPING_IDS[shaping],
-                                     float(beta), NO_CAP if cap is None else int(cap), episode_end_id(episode_end))
+        learner = MarioLearnerParams(o.algorithm == "sarsa_lambda", float(o.alpha), float(o.gamma), float(o.lmbda),
+                                     float(o.epsilon), float(o.trace_threshold), bool(o.corrected_selection),
+                                     _SHAPING_IDS[o.shaping], float(o.beta), NO_CAP if o.cap is None else int(o.cap),
+                                     episode_end_id(o.episode_end))
         initial = mario_arrays(initial_state)
-        return cls(level_arrays(level, params), initial, learner, source, None if ppr_decay is None else float(ppr_decay),
+        return cls(level_arrays(level, params), initial, learner, source,
+                   None if o.ppr_decay is None else float(o.ppr_decay),
                    int(batch))
 
     def allocate(self, dtype=np.float64, initial_value: float = 0.0, psi0: float = 1.0) -> MarioFusedState:

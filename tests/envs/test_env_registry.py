@@ -7,10 +7,10 @@ import pytest
 import torch
 
 from pts_torchrl.config import ConfigError, estimate_memory, load_config
-from pts_torchrl.config.schema import EnvConfig, MappingName, MarioLevelConfig
+from pts_torchrl.config.schema import EnvConfig, EnvName, MappingName, MarioLevelConfig
 from pts_torchrl.envs import MountainCar3DEnv, MountainCarEnv, MountainCarParams
 from pts_torchrl.envs.registry import ENVS, FUSED_KERNELS, MAPPING_ENVS
-from pts_torchrl.kernels import FusedAgent, make_tiles
+from pts_torchrl.kernels import AgentOptions, FusedAgent, make_tiles
 from pts_torchrl.kernels.fused import ENV_IDS
 from pts_torchrl.experiments.factories import make_env
 
@@ -30,17 +30,19 @@ def test_the_stated_facts_are_the_env_s_own(name):
 
 
 def test_the_config_vocabulary_and_the_kernels_name_the_registry_s_envs():
-    assert set(typing.get_args(typing.get_type_hints(EnvConfig)["name"])) == set(ENVS)
+    assert set(typing.get_args(EnvName)) <= set(ENVS)  # the paper's envs; register_env adds others
     assert set(typing.get_args(MappingName)) == set(MAPPING_ENVS)
     for name, kernel in FUSED_KERNELS.items():
-        agent = FusedAgent.create(kernel, make_tiles(1, 2, [0.0] * ENVS[name].OBSERVATION_DIMS,
-                                                     [1.0] * ENVS[name].OBSERVATION_DIMS),
-                                  batch=1, algorithm="q_lambda", alpha=0.1, gamma=1.0, lmbda=0.9, epsilon=0.1)
+        dims = ENVS[name].OBSERVATION_DIMS
+        agent = FusedAgent.create(kernel, make_tiles(1, 2, [0.0] * dims, [1.0] * dims),
+                                  AgentOptions("q_lambda", alpha=0.1, gamma=1.0, lmbda=0.9, epsilon=0.1),
+                                  batch=1)
         assert kernel in ENV_IDS and agent.n_actions == ENVS[name].N_ACTIONS
         assert agent.env.cap == ENVS[name].EPISODE_CAP
     with pytest.raises(TypeError, match="Cart Pole physics takes CartPoleParams, not MountainCarParams"):
-        FusedAgent.create("cart_pole", make_tiles(1, 2, [0.0] * 4, [1.0] * 4), batch=1, algorithm="q_lambda",
-                          alpha=0.1, gamma=1.0, lmbda=0.9, epsilon=0.1, params=MountainCarParams())
+        FusedAgent.create("cart_pole", make_tiles(1, 2, [0.0] * 4, [1.0] * 4),
+                          AgentOptions("q_lambda", alpha=0.1, gamma=1.0, lmbda=0.9, epsilon=0.1),
+                          batch=1, params=MountainCarParams())
 
 
 def test_config_validation_and_the_memory_estimate_read_the_env(monkeypatch):

@@ -8,7 +8,7 @@ import pytest
 from kernel_reference import RefAgent
 
 from pts_torchrl.envs import CartPoleParams
-from pts_torchrl.kernels import FusedAgent, make_tiles
+from pts_torchrl.kernels import AgentOptions, FusedAgent, make_tiles
 from pts_torchrl.modules.mappings import kernel_mapping
 from pts_torchrl.modules import identity_mapping, mountain_car_3d_to_2d
 
@@ -31,31 +31,38 @@ def _mc3d_start():
 def make_case(name, rng):
     """(agent, q0, psi0) of one configuration; integer source weights make source ties frequent."""
     if name == "mc2d_q_lambda":
-        return FusedAgent.create("mc2d", make_tiles(4, 10, *MC), batch=B, algorithm="q_lambda", alpha=0.1 / 4,
-                                 gamma=1.0, lmbda=0.95, epsilon=0.1, cap=300), -250.0, 1.0
+        return FusedAgent.create("mc2d", make_tiles(4, 10, *MC),
+                                 AgentOptions("q_lambda", alpha=0.1 / 4, gamma=1.0, lmbda=0.95,
+                                              epsilon=0.1, cap=300),
+                                 batch=B), -250.0, 1.0
     if name == "cart_pole_sarsa_state_potential":
-        return FusedAgent.create("cart_pole", make_tiles(4, 4, *CP, offsets="asymmetric"), batch=B,
-                                 algorithm="sarsa_lambda", alpha=0.05 / 4, gamma=0.99, lmbda=0.9, epsilon=0.05,
-                                 cap=150, params=HEAVY_CART_POLE, shaping="state", potential_scale=100.0), 0.0, 1.0
+        return FusedAgent.create("cart_pole", make_tiles(4, 4, *CP, offsets="asymmetric"),
+                                 AgentOptions("sarsa_lambda", alpha=0.05 / 4, gamma=0.99, lmbda=0.9,
+                                              epsilon=0.05, cap=150, shaping="state", potential_scale=100.0),
+                                 batch=B, params=HEAVY_CART_POLE), 0.0, 1.0
     src_mc = make_tiles(3, 4, *MC)
     if name == "mc3d_sarsa_pts_ppr":
         w = rng.integers(-1, 1, size=(B, 3, src_mc.n_features)).astype(np.float64)
-        return FusedAgent.create("mc3d", make_tiles(3, 4, *MC3), batch=B, algorithm="sarsa_lambda", alpha=0.2 / 3,
-                                 gamma=1.0, lmbda=0.95, epsilon=0.05, cap=100, start=_mc3d_start(), shaping="dynamic",
-                                 beta=0.5 / 3, source_weights=w, source_tiles=src_mc,
-                                 mapping=MC3D_TO_2D, ppr_decay=0.9), -10.0, 1.0
+        return FusedAgent.create("mc3d", make_tiles(3, 4, *MC3),
+                                 AgentOptions("sarsa_lambda", alpha=0.2 / 3, gamma=1.0, lmbda=0.95,
+                                              epsilon=0.05, cap=100, shaping="dynamic", beta=0.5 / 3, ppr_decay=0.9),
+                                 batch=B, start=_mc3d_start(),
+                                 source_weights=w, source_tiles=src_mc, mapping=MC3D_TO_2D), -10.0, 1.0
     if name == "mc3d_q_lambda_static_corrected":
         w = rng.integers(-1, 1, size=(B, 3, src_mc.n_features)).astype(np.float64)
-        return FusedAgent.create("mc3d", make_tiles(3, 4, *MC3), batch=B, algorithm="q_lambda", alpha=0.2 / 3,
-                                 gamma=1.0, lmbda=0.95, epsilon=0.1, cap=100, start=_mc3d_start(), shaping="static",
-                                 source_weights=w, source_tiles=src_mc, mapping=MC3D_TO_2D,
-                                 corrected_selection=True), -10.0, 1.0
+        return FusedAgent.create("mc3d", make_tiles(3, 4, *MC3),
+                                 AgentOptions("q_lambda", alpha=0.2 / 3, gamma=1.0, lmbda=0.95,
+                                              epsilon=0.1, cap=100, shaping="static", corrected_selection=True),
+                                 batch=B, start=_mc3d_start(),
+                                 source_weights=w, source_tiles=src_mc, mapping=MC3D_TO_2D), -10.0, 1.0
     cp = make_tiles(3, 4, *CP)
     w = rng.normal(size=(B, 2, cp.n_features))
-    return FusedAgent.create("cart_pole", cp, batch=B, algorithm="q_lambda", alpha=0.05 / 3, gamma=1.0, lmbda=0.95,
-                             epsilon=0.05, params=HEAVY_CART_POLE, cap=200, shaping="dynamic", beta=0.5 / 3,
-                             source_weights=w, source_tiles=cp, mapping=CP_IDENTITY, ppr_decay=0.95,
-                             corrected_selection=True), -1.0, 0.8
+    return FusedAgent.create("cart_pole", cp,
+                             AgentOptions("q_lambda", alpha=0.05 / 3, gamma=1.0, lmbda=0.95, epsilon=0.05,
+                                          cap=200, shaping="dynamic", beta=0.5 / 3, ppr_decay=0.95,
+                                          corrected_selection=True),
+                             batch=B, params=HEAVY_CART_POLE,
+                             source_weights=w, source_tiles=cp, mapping=CP_IDENTITY), -1.0, 0.8
 
 
 CASES = ["mc2d_q_lambda", "cart_pole_sarsa_state_potential", "mc3d_sarsa_pts_ppr", "mc3d_q_lambda_static_corrected",

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from kernel_reference import q_values, ref_features
 
-from pts_torchrl.kernels import FusedAgent, make_tiles
+from pts_torchrl.kernels import AgentOptions, FusedAgent, make_tiles
 from pts_torchrl.modules.mappings import kernel_mapping
 from pts_torchrl.kernels.behaviour import SourceParams, r_pi_all
 from pts_torchrl.modules import mountain_car_3d_to_2d
@@ -20,10 +20,12 @@ SRC_TILES = make_tiles(4, 10, *MC)
 
 
 def mc3d_agent(batch, source_w, start, *, epsilon=0.05, ppr_decay=0.99, cap=4000):
-    return FusedAgent.create("mc3d", make_tiles(4, 6, *MC3), batch=batch, algorithm="sarsa_lambda", alpha=0.2 / 4,
-                             gamma=1.0, lmbda=0.95, epsilon=epsilon, cap=cap, start=start, shaping="dynamic",
-                             beta=0.5 / 4, source_weights=source_w, source_tiles=SRC_TILES, mapping=MC3D_TO_2D,
-                             ppr_decay=ppr_decay)
+    return FusedAgent.create("mc3d", make_tiles(4, 6, *MC3),
+                             AgentOptions("sarsa_lambda", alpha=0.2 / 4, gamma=1.0, lmbda=0.95,
+                                          epsilon=epsilon, cap=cap, shaping="dynamic", beta=0.5 / 4,
+                                          ppr_decay=ppr_decay),
+                             batch=batch, start=start,
+                             source_weights=source_w, source_tiles=SRC_TILES, mapping=MC3D_TO_2D)
 
 
 def run(agent, draws0, chunks, q0=-50.0, max_ep=50, psi0=1.0):

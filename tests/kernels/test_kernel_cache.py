@@ -98,8 +98,8 @@ def test_a_copy_of_the_source_loads_the_builds_and_an_edit_of_a_helper_or_a_para
     assert run_probe(tmp_path / "second", cache) == {"call": 1.5, "velocity": velocity, "hits": 1}
     helper = package / "kernels" / "_probe_helper.py"
     helper.write_text(helper.read_text().replace("return 1.0", "return 2.0"))
-    for params in (package / "facts" / "mountain_car.py", package / "facts" / "mountain_car_3d.py"):
-        params.write_text(params.read_text().replace(f"force: float = {force!r}", "force: float = 0.002"))
+    law = package / "facts" / "mountain_car.py"  # MountainCarLaw: both Mountain Cars' force
+    law.write_text(law.read_text().replace(f"force: float = {force!r}", "force: float = 0.002"))
     edited = run_probe(tmp_path / "first", cache)
     assert edited == {"call": 2.5, "velocity": 0.002 - 0.0025 * math.cos(3 * -0.5), "hits": 0}
     assert len(list(cache.glob("pts_torchrl-*"))) == 2

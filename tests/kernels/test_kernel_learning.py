@@ -4,14 +4,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pts_torchrl.kernels import FusedAgent, make_tiles
+from pts_torchrl.kernels import AgentOptions, FusedAgent, make_tiles
 
 
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])
 def test_mc2d_q_lambda_learns(dtype):
     b, n_ep = 20, 50
-    agent = FusedAgent.create("mc2d", make_tiles(14, 10, [-1.2, -0.07], [0.6, 0.07]), batch=b, algorithm="q_lambda",
-                              alpha=0.1 / 14, gamma=1.0, lmbda=0.95, epsilon=0.1)
+    agent = FusedAgent.create("mc2d", make_tiles(14, 10, [-1.2, -0.07], [0.6, 0.07]),
+                              AgentOptions("q_lambda", alpha=0.1 / 14, gamma=1.0, lmbda=0.95, epsilon=0.1),
+                              batch=b)
     st = agent.allocate(dtype=dtype, initial_value=-250.0)
     assert st.theta.dtype == dtype and st.theta[0, 0, 0] == np.asarray(-250.0 / 14, dtype)
     rng = np.random.default_rng(0)

@@ -14,15 +14,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pts_torchrl.kernels import FusedAgent, make_tiles
+from pts_torchrl.kernels import AgentOptions, FusedAgent, make_tiles
 
 GREEDY = [0.0, 0.0, 0.0, 0.9, 0.0, 0.0]  # u_explore = 0.9 >= epsilon: greedy a' = 0 (q' = 3)
 EXPLORE = [0.0, 0.0, 0.0, 0.0, 0.5, 0.0]  # u_explore = 0 < epsilon: a' = floor(0.5 * 3) = 1
 
 
 def one_step(algorithm, u, cap=5000):
-    agent = FusedAgent.create("mc2d", make_tiles(2, 10, [-1.2, -0.07], [0.6, 0.07]), batch=1, algorithm=algorithm,
-                              alpha=0.1, gamma=1.0, lmbda=0.9, epsilon=0.1, cap=cap)
+    agent = FusedAgent.create("mc2d", make_tiles(2, 10, [-1.2, -0.07], [0.6, 0.07]),
+                              AgentOptions(algorithm, alpha=0.1, gamma=1.0, lmbda=0.9, epsilon=0.1,
+                                           cap=cap),
+                              batch=1)
     st = agent.allocate()
     st.theta[0, :, 58] = [1.0, 0.5, -1.0]
     st.theta[0, :, 180] = [2.0, 0.5, 0.0]

@@ -4,14 +4,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pts_torchrl.kernels import FusedAgent, make_tiles
+from pts_torchrl.kernels import AgentOptions, FusedAgent, make_tiles
 
 B, T = 3, 8
 
 
 def _agent_and_state():
-    agent = FusedAgent.create("mc2d", make_tiles(4, 10, [-1.2, -0.07], [0.6, 0.07]), batch=B, algorithm="q_lambda",
-                              alpha=0.1 / 4, gamma=1.0, lmbda=0.9, epsilon=0.1)
+    agent = FusedAgent.create("mc2d", make_tiles(4, 10, [-1.2, -0.07], [0.6, 0.07]),
+                              AgentOptions("q_lambda", alpha=0.1 / 4, gamma=1.0, lmbda=0.9, epsilon=0.1),
+                              batch=B)
     st = agent.allocate()
     agent.initial_action(st, np.random.default_rng(0).random((B, 6)))
     return agent, st

@@ -87,8 +87,23 @@ class MarioEnv(EnvBase):
     N_ACTIONS = N_ACTIONS
     OBSERVATION_DIMS = 1
     EPISODE_CAP = MarioParams.time_limit
+    START_MODES = ("fixed",)
+    CONFIG_OPTIONS = ("level",)
+    FEATURES = "tabular"
     """Facts read by the config, the memory estimate and the fused engine (``envs/registry.py``); the
-    observation the features read is one tabular state index."""
+    observation the features read is one tabular state index; a config sets ``env.level``."""
+
+    @classmethod
+    def from_config(cls, cfg, *, batch_size: int, seed: int | Sequence[int] | None, dtype: torch.dtype | None = None,
+                    device: torch.device | str = "cpu") -> MarioEnv:
+        """The env of an env config (:class:`~pts_torchrl.config.schema.EnvConfig`): its ``level`` options, and
+        ``max_episode_steps`` as the game's own time limit (a time-out is a death, a termination). ``dtype`` is
+        not the game's to choose (float32 physics, as the original); per-copy seeds leave the env unseeded (the
+        game draws nothing)."""
+        level = cfg.level
+        return cls(batch_size=batch_size, seed=seed if isinstance(seed, int) else None, device=device,
+                   level_seed=level.seed, difficulty=level.difficulty, level_length=level.length,
+                   enemies=level.enemies, gaps=level.gaps, time_limit=cfg.max_episode_steps)
 
     def __init__(
         self,
