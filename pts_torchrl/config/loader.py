@@ -26,6 +26,8 @@ from typing import Any, Literal
 
 import yaml
 
+from pts_torchrl._atomic import write_atomic
+from pts_torchrl.config.checks import check_override_key, check_values, validate_fused
 from pts_torchrl.config.schema import ExperimentConfig, TaskConfig
 from pts_torchrl.config.yaml_io import ConfigError, check_size, read_yaml, safe_load, short_repr
 
@@ -293,6 +295,7 @@ def load_config(path: str | Path, profile: str | None = None,
                           f" (it is a resolved config{f' of profile {recorded!r}' if recorded else ''})")
     for text in overrides:
         dotted, value = _parse_override(ctx, text)
+        check_override_key(path, dotted)
         _check_dotted(ctx, dotted, f"override {text!r}")
         _set_dotted(raw, dotted, value)
         ctx.origins[dotted] = f"override {text!r}"
@@ -315,6 +318,7 @@ def _validate_task(ctx: _Context, task: TaskConfig, key: str) -> None:
     if features.kind == "tabular":
         if features.n_states is None:
             raise ctx.error(f"{key}.features.n_states", "must be set for tabular features")
+
     else:
         if features.n_states is not None:
             raise ctx.error(f"{key}.features.n_states", "is for tabular features only; use null")
@@ -337,6 +341,7 @@ def _validate(ctx: _Context, cfg: ExperimentConfig) -> None:
     if cfg.engine.device != "cpu" and cfg.engine.backend == "fused":
         raise ctx.error("engine.device", f"{cfg.engine.device!r} needs engine.backend: torch (the fused numba "
                                          "backend runs on the CPU)")
+    check_values(ctx, cfg, _NAME_RE)
     if not _NAME_RE.match(cfg.experiment):
         raise ctx.error("experiment", "must be a name of letters, digits and _ . + - (it names the results "
                                       f"directory), got {short_repr(cfg.experiment)}")
@@ -344,7 +349,7 @@ def _validate(ctx: _Context, cfg: ExperimentConfig) -> None:
     _validate_task(ctx, cfg.target, "target")
     transfer = cfg.transfer
     if cfg.engine.backend == "fused":
-        _validate_fused(ctx, cfg)
+        validate_fused(ctx, cfg)
     if not transfer.methods:
         raise ctx.error("transfer.methods", "must list at least one of 'base', 'ppr', 'pts', 'pts+ppr'")
     if len(set(transfer.methods)) != len(transfer.methods):
@@ -367,18 +372,6 @@ def _validate(ctx: _Context, cfg: ExperimentConfig) -> None:
                                             f"not {pair[0]} -> {pair[1]}")
 
 
-def _validate_fused(ctx: _Context, cfg: ExperimentConfig) -> None:
-    """Refuse what the fused engine cannot run, rather than run it differently from the torch path."""
-    for key, task in (("source", cfg.source), ("target", cfg.target)):
-        if task.env.start != "fixed":
-            raise ctx.error(f"{key}.env.start", f"{task.env.start!r} needs engine.backend: torch (the fused "
-                                                "backend runs fixed starts)")
-    transfers = set(cfg.transfer.methods) - {"base"}
-    if cfg.target.env.name == "mario" and transfers and cfg.transfer.mapping != "mario_drop_enemies":
-        raise ctx.error("transfer.mapping", f"{cfg.transfer.mapping!r} on Mario needs engine.backend: torch (the "
-                                            "fused Mario kernel maps states by mario_drop_enemies)")
-
-
 def _plain(value: Any) -> Any:
     if dataclasses.is_dataclass(value):
         return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
@@ -397,5 +390,5 @@ def config_to_dict(cfg: ExperimentConfig) -> dict[str, Any]:
 def dump_config(cfg: ExperimentConfig, path: str | Path) -> Path:
     """Write the resolved config as YAML (e.g. a run's ``config.yaml``) and return the path."""
     path = Path(path)
-    path.write_text(yaml.safe_dump(config_to_dict(cfg), sort_keys=False))
+    write_atomic(path, yaml.safe_dump(config_to_dict(cfg), sort_keys=False))
     return path

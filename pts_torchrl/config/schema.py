@@ -5,8 +5,9 @@ builds them and checks every value. Field metadata carries the allowed range of 
 (``_range``), which the loader enforces with the dotted key in its message.
 
 Units: step sizes (``alpha``, ``beta``) are per active feature, i.e. already divided by the
-number of tilings (``0.1/14``); ``initial_value`` is a Q value, a consumer sets each weight to
-``initial_value / features.n_active``.
+number of tilings (``0.1/14``), at most 1; ``initial_value`` is a Q value, a consumer sets each weight to
+``initial_value / features.n_active``. Step sizes, values and scales are bounded (:data:`MAX_MAGNITUDE`) so that
+finite values cannot overflow to NaN weights.
 
 Example:
     >>> from pts_torchrl.config import load_config
@@ -32,6 +33,9 @@ EpisodeEnd = Literal["standard", "authors_code"]
 ShapingKind = Literal["none", "cart_pole_angle"]
 Method = Literal["base", "ppr", "pts", "pts+ppr"]
 MappingName = Literal["mountain_car_3d_to_2d", "identity", "mario_drop_enemies"]
+
+MAX_MAGNITUDE = 1e9
+"""The largest initial Q value and shaping scale allowed (larger ones overflow the updates to NaN weights)."""
 
 METHODS: tuple[Method, ...] = ("base", "ppr", "pts", "pts+ppr")
 """Every transfer method, in the paper's (and the figures') order."""
@@ -143,11 +147,11 @@ class LearnerConfig:
     """
 
     kind: LearnerKind
-    alpha: float = _field(lo=0.0, lo_open=True)
+    alpha: float = _field(lo=0.0, hi=1.0, lo_open=True)
     gamma: float = _field(lo=0.0, hi=1.0, lo_open=True)
     epsilon: float = _field(lo=0.0, hi=1.0)
     lmbda: float = _field(lo=0.0, hi=1.0)
-    initial_value: float
+    initial_value: float = _field(lo=-MAX_MAGNITUDE, hi=MAX_MAGNITUDE)
     trace_threshold: float = _field(1e-3, lo=0.0, hi=1.0)
     episode_end: EpisodeEnd = "standard"
 
@@ -162,7 +166,7 @@ class ShapingConfig:
     """
 
     kind: ShapingKind = "none"
-    scale: float = 1.0
+    scale: float = _field(1.0, lo=-MAX_MAGNITUDE, hi=MAX_MAGNITUDE)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -186,7 +190,7 @@ class PTSConfig:
         corrected_selection: choose actions on Q + Phi instead of Q alone.
     """
 
-    beta: float = _field(lo=0.0, lo_open=True)
+    beta: float = _field(lo=0.0, hi=1.0, lo_open=True)
     static: bool = False
     corrected_selection: bool = False
 

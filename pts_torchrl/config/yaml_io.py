@@ -73,6 +73,8 @@ def read_yaml(path: Path) -> dict[str, Any]:
         raise ConfigError(f"{path}: not a YAML text file (not UTF-8)") from None
     except yaml.YAMLError as exc:
         raise ConfigError(f"{path}: invalid YAML: {' '.join(str(exc).split())[:300]}") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: nested too deeply to read (a config is a few levels deep)") from None
     check_size(path, raw)
     if not isinstance(raw, dict):
         raise ConfigError(f"{path}: <top level>: must be a mapping of config keys")

@@ -1,0 +1,46 @@
+"""Checks of a built config that need more than one field's range: names, bounded overrides, env facts, fused."""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Any
+
+from pts_torchrl.config.schema import MAX_MAGNITUDE, ExperimentConfig
+from pts_torchrl.config.yaml_io import ConfigError, short_repr
+
+
+def check_override_key(path: Path, dotted: str) -> None:
+    """Refuse ``--set profile=...``: the profile's values were applied already, so it would only relabel them."""
+    if dotted == "profile":
+        raise ConfigError(f"{path}: profile: choose the profile with --profile NAME, not --set (the label must "
+                          "name the values that were applied)")
+
+
+def check_values(ctx: Any, cfg: ExperimentConfig, name_re: re.Pattern) -> None:
+    """The profile's name (it names the results directory), the per-method initial values, Mario's states."""
+    if cfg.profile is not None and not name_re.match(cfg.profile):
+        raise ctx.error("profile", "must be a name of letters, digits and _ . + - (it names the results directory), "
+                                   f"got {short_repr(cfg.profile)}")
+    for method, value in cfg.transfer.initial_value_overrides.items():
+        if not abs(value) <= MAX_MAGNITUDE:
+            raise ctx.error(f"transfer.initial_value_overrides.{method}",
+                            f"must lie in [{-MAX_MAGNITUDE:g}, {MAX_MAGNITUDE:g}], got {value!r}")
+    for key, task in (("source", cfg.source), ("target", cfg.target)):
+        if task.env.name == "mario":
+            from pts_torchrl.envs.mario import N_STATES  # the envs import torch: only for a Mario config
+
+            if task.features.n_states != N_STATES:
+                raise ctx.error(f"{key}.features.n_states", f"must be {N_STATES} for mario (the states of its "
+                                                            f"abstraction), got {task.features.n_states}")
+
+
+def validate_fused(ctx: Any, cfg: ExperimentConfig) -> None:
+    """Refuse what the fused engine cannot run, rather than run it differently from the torch path."""
+    for key, task in (("source", cfg.source), ("target", cfg.target)):
+        if task.env.start != "fixed":
+            raise ctx.error(f"{key}.env.start", f"{task.env.start!r} needs engine.backend: torch (the fused "
+                                                "backend runs fixed starts)")
+    transfers = set(cfg.transfer.methods) - {"base"}
+    if cfg.target.env.name == "mario" and transfers and cfg.transfer.mapping != "mario_drop_enemies":
+        raise ctx.error("transfer.mapping", f"{cfg.transfer.mapping!r} on Mario needs engine.backend: torch (the "
+                                            "fused Mario kernel maps states by mario_drop_enemies)")
