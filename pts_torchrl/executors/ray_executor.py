@@ -9,13 +9,82 @@ deterministic function of its config, so a retry computes the same numbers.
 """
 from __future__ import annotations
 
+import logging
 import os
+import socket
+import threading
 
 from pts_torchrl.trainers.blocks import Block, BlockResult, run_block
 from pts_torchrl.executors.schedule import Schedule
 from pts_torchrl.trainers.experiment import Experiment
 
 MAX_RETRIES = 3
+CONNECT_TIMEOUT_S = 60.0
+"""How long joining a Ray cluster may take before it is given up with a :class:`RayConnectError`."""
+
+
+class RayConnectError(ConnectionError):
+    """The Ray cluster at an address cannot be reached (or ``ray.init`` does not return in time)."""
+
+
+def _host_port(address: str) -> tuple[str, int] | None:
+    """``(host, port)`` of a ``[ray://]host:port`` address; ``None`` for ``auto``, ``local`` and the like."""
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    return (host.strip("[]"), int(port)) if sep and host and port.isdigit() else None
+
+
+def _check_reachable(address: str, timeout: float) -> None:
+    where = _host_port(address)
+    if where is None:
+        return
+    try:
+        socket.create_connection(where, timeout=timeout).close()
+    except OSError as error:
+        raise RayConnectError(f"cannot reach the Ray cluster at {address} ({error.strerror or error}); start it "
+                              "with `ray start --head` or pass the address it prints as --address") from None
+
+
+class _NotMainThreadNote(logging.Filter):
+    """Drops Ray's note that it set no SIGTERM handler outside the main thread (this process keeps its own)."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return "SIGTERM handler is not set" not in record.getMessage()
+
+
+def init_ray(ray, address: str | None, timeout: float = CONNECT_TIMEOUT_S) -> None:
+    """``ray.init``; joining ``address`` takes at most ``timeout`` seconds: an unreachable address is a
+    :class:`RayConnectError`, not a hang (a TCP probe first, then ``ray.init`` in a daemon thread, so Ctrl-C and
+    SIGTERM stop the wait at once and Ray does not replace this process's SIGTERM handler)."""
+    if not address:
+        ray.init(address=None, log_to_driver=False)  # a new local Ray
+        return
+    _check_reachable(address, timeout)
+    outcome: list[BaseException | None] = []
+
+    def connect() -> None:
+        try:
+            ray.init(address=address, log_to_driver=False)
+            outcome.append(None)
+        except BaseException as error:  # handed to the waiting thread
+            outcome.append(error)
+
+    thread = threading.Thread(target=connect, name="ray-init", daemon=True)
+    worker_log = logging.getLogger("ray._private.worker")
+    quiet = _NotMainThreadNote()
+    worker_log.addFilter(quiet)
+    try:
+        thread.start()
+        thread.join(timeout)
+    finally:
+        worker_log.removeFilter(quiet)
+    if not outcome:
+        raise RayConnectError(f"could not join Ray at {address or 'a new local Ray'} within {timeout:g} s; check "
+                              "that the cluster is running and reachable (`ray status`), or use --executor local")
+    if outcome[0] is not None:
+        error = outcome[0]
+        if isinstance(error, ConnectionError):
+            raise RayConnectError(f"could not join Ray at {address}: {' '.join(str(error).split())[:300]}") from None
+        raise error
 
 
 def ray_module():
@@ -51,7 +120,7 @@ class RayExecutor:
         ray = ray_module()
         self.started = not ray.is_initialized()
         if self.started:
-            ray.init(address=address or os.environ.get("RAY_ADDRESS") or None, log_to_driver=False)
+            init_ray(ray, address or os.environ.get("RAY_ADDRESS") or None)
         self.trials_per_task = trials_per_task
         self.remote = ray.remote(num_cpus=cpus_per_task, max_retries=MAX_RETRIES)(run_block_task)
 
