@@ -195,6 +195,8 @@ class CartPoleEnv(BatchedClassicControlEnv):
         max_episode_steps: int | None = EPISODE_CAP,
         pole_mass: float = 0.1,
     ) -> None:
+        if not 0 < pole_mass < math.inf:
+            raise ValueError(f"CartPoleEnv: pole_mass must be a positive mass, got {pole_mass!r}")
         params = CartPoleParams(pole_mass=pole_mass)
         x_max, th_max, v = 2 * params.x_threshold, 2 * params.theta_threshold, params.max_speed
         super().__init__(

@@ -1,6 +1,7 @@
 """Watkins Q(lambda) and SARSA(lambda) with sparse replacing traces over a batched LinearQ."""
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, Literal
 
 import torch
@@ -61,7 +62,7 @@ class TDLambda(nn.Module):
         self.episode_end = episode_end
         if algorithm not in ("q_lambda", "sarsa_lambda"):
             raise ValueError(f"unknown algorithm {algorithm!r}; use 'q_lambda' or 'sarsa_lambda'")
-        if alpha <= 0 or not 0 < gamma <= 1 or not 0 <= lmbda <= 1:
+        if not 0 < alpha < math.inf or not 0 < gamma <= 1 or not 0 <= lmbda <= 1:
             raise ValueError(f"need alpha > 0, 0 < gamma <= 1, 0 <= lambda <= 1; got {alpha}, {gamma}, {lmbda}")
         self.q, self.algorithm = q, algorithm
         self.alpha, self.gamma, self.lmbda = alpha, gamma, lmbda
@@ -77,6 +78,10 @@ class TDLambda(nn.Module):
         ``next_action_value`` ``[B, A]`` is ``Q(s', .)`` before this update; ``next_action`` and
         ``next_greedy`` the behaviour's ``a'`` and whether it was greedy; ``reward`` may include shaping.
         """
+        batch, n_actions = self.q.weight.shape[0], self.q.n_actions
+        if reward.shape != (batch,) or next_action_value.shape != (batch, n_actions):
+            raise ValueError(f"TDLambda.update: reward must be [B={batch}] and next_action_value [B={batch}, "
+                             f"n_actions={n_actions}], got {list(reward.shape)} and {list(next_action_value.shape)}")
         if active is None:
             active = torch.ones_like(done)
         weights = [self.q.weight]

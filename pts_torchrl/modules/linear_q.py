@@ -91,6 +91,9 @@ class LinearQ(TensorDictModuleBase):
     def _check(self, features: torch.Tensor, action: torch.Tensor | None = None) -> None:
         """Shapes always; with ``action``, the ranges of both (two reductions), so no index reaches another trial."""
         batch = self.weight.shape[0]
+        if features.device != self.weight.device:
+            raise ValueError(f"LinearQ: features are on {features.device}, the weights on {self.weight.device}; move "
+                             "them to the weights' device")
         if features.shape != (batch, self.n_active) or features.dtype != torch.int64:
             raise ValueError(f"LinearQ: features must be int64 [B={batch}, n_active={self.n_active}], got "
                              f"{features.dtype} {list(features.shape)}")
