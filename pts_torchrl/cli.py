@@ -99,6 +99,8 @@ def _execute(experiment, args, fresh: bool) -> Path:
 
     if fresh:
         experiment.write_header()
+    else:
+        experiment.check_files()  # a damaged or foreign file is refused before any run is computed
     progress = _Progress(experiment.total_episodes, experiment.finished_episodes(), args.quiet, experiment.cfg.experiment)
     experiment.progress = progress
     try:
@@ -124,6 +126,7 @@ def _run_config(path: Path, args, where: _Where) -> Path:
     cfg = load_config(path, args.profile, args.overrides)
     out = Path(args.out) if args.out else Path("results") / f"{cfg.experiment}-{cfg.profile or 'base'}"
     experiment = Experiment(cfg, out)  # checks the memory estimate before anything is written
+    _executor(args)  # joins Ray (or says why not) before anything is written
     where.out = out
     with FreshResults(out, args.force) as fresh:
         where.fresh = fresh
@@ -145,17 +148,23 @@ def _resume(out: Path, args, where: _Where) -> None:
     with DirectoryLock(out):
         cfg = load_config(out / "config.yaml")
         verify_config(out, config_to_dict(cfg))
-        report = _execute(Experiment(cfg, out), args, fresh=False)
+        experiment = Experiment(cfg, out)
+        _executor(args)
+        report = _execute(experiment, args, fresh=False)
     print(f"resumed {out}, report {report}")
 
 
-def _report(out: Path) -> None:
+def _report(out: Path, where: _Where) -> None:
     from pts_torchrl.analysis.report import write_report
-    from pts_torchrl.trainers.results_dir import DirectoryLock
+    from pts_torchrl.config import config_to_dict, load_config
+    from pts_torchrl.trainers.results_dir import DirectoryLock, verify_config, verify_episodes
 
     if not (out / "episodes.csv").exists():
         raise UserError(f"{out} has no episodes.csv; finish the run first (`pts-torchrl resume {out}`)")
     with DirectoryLock(out):
+        verify_config(out, config_to_dict(load_config(out / "config.yaml")))  # the files the run wrote, no others
+        verify_episodes(out)
+        where.out, where.again = out, f"`pts-torchrl report {out}` writes stats.csv, the figures and REPORT.md again"
         print(f"report {write_report(out)}")
 
 
@@ -176,7 +185,7 @@ def _dispatch(args, where: _Where) -> None:
     elif args.verb == "sweep":
         _sweep(args, where)
     else:
-        _report(Path(args.dir))
+        _report(Path(args.dir), where)
 
 
 class _Terminated(KeyboardInterrupt):
@@ -217,11 +226,13 @@ def _sweep(args, where: _Where) -> None:
     base = load_config(config, args.profile, args.overrides)
     out = Path(args.out) if args.out else Path("results") / f"sweep-{base.experiment}-{base.profile or 'base'}"
     points = sweep.plan_points(config, grid, args.profile, args.overrides, out)
-    if args.force:
-        sweep.clear_sweep_dir(out)
+    sweep.check_points(points)  # memory and devices: before --force deletes anything
+    _executor(args)
     where.out, where.again = out, "run the same sweep command again: it finishes only what is missing"
-    with DirectoryLock(out):
-        experiments = sweep.prepare(points)
+    with DirectoryLock(out), sweep.PointLocks() as locks:
+        if args.force:
+            sweep.clear_sweep_dir(out, locks)
+        experiments = sweep.prepare(points, locks)
         progress = _Progress(sum(e.total_episodes for e in experiments),
                              sum(e.finished_episodes() for e in experiments), args.quiet, f"sweep {base.experiment}")
         for experiment in experiments:

@@ -97,14 +97,18 @@ def test_a_tampered_run_file_is_refused(finished, tmp_path, capsys):
 
 
 def test_report_cross_checks_episodes_against_the_config(finished, tmp_path, capsys):
+    from pts_torchrl.analysis.report import write_report
+
     out = _copy(finished, tmp_path)
     lines = (out / "episodes.csv").read_text().splitlines()
     (out / "episodes.csv").write_text(lines[0] + "\n")
-    assert main(["report", str(out)]) == 2
-    _one_line_error(capsys, "holds no episodes", "resume")
+    assert main(["report", str(out)]) == 2  # the command line: not the file the run wrote (its manifest hash)
+    _one_line_error(capsys, "episodes.csv is not the file this run wrote", f"pts-torchrl resume {out}")
+    with pytest.raises(ValueError, match="holds no episodes"):  # the Python API checks the table itself
+        write_report(out)
     (out / "episodes.csv").write_text("\n".join(lines[:-1]) + "\n")
-    assert main(["report", str(out)]) == 2
-    _one_line_error(capsys, "method=pts) should have 2 trials x 2 episodes")
+    with pytest.raises(ValueError, match="method=pts\\) should have 2 trials x 2 episodes"):
+        write_report(out)
 
 
 def test_a_damaged_policy_and_a_binary_config_are_one_line_errors_and_debug_shows_the_traceback(

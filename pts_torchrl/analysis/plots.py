@@ -17,6 +17,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from pts_torchrl._atomic import save_figure
 from pts_torchrl.analysis.figures import FAMILIES, Family, figure_filename, figure_title
 from pts_torchrl.analysis.results import EpisodeTable, Phase
 from pts_torchrl.analysis.stats import confidence_band
@@ -69,8 +70,7 @@ def plot_curves(curves: Mapping[str, np.ndarray], path: str | Path, *, title: st
     axes.grid(alpha=0.3)
     axes.legend()
     figure.tight_layout()
-    figure.savefig(path, dpi=dpi)
-    return path
+    return save_figure(figure, path, dpi=dpi)
 
 
 def write_figures(table: EpisodeTable, experiment: str, family: Family, methods: Sequence[str],

@@ -15,6 +15,7 @@ import json
 import math
 from pathlib import Path
 
+from pts_torchrl._atomic import write_atomic
 from pts_torchrl.analysis.claims import CLAIMS, Claim, ClaimContext, ClaimResult
 from pts_torchrl.analysis.completeness import check_complete
 from pts_torchrl.analysis.figures import FAMILIES, family_of, figure_title
@@ -151,6 +152,4 @@ def write_report(results_dir: str | Path, *, smoothing: int | None = None, alpha
     extra = [p for (phase, k), p in figures.items() if p.name.startswith("extra_")]
     if extra:
         lines += ["## Other curves", ""] + [f"![{p.stem}]({p.name})" for p in extra] + [""]
-    path = results_dir / "REPORT.md"
-    path.write_text("\n".join(lines))
-    return path
+    return write_atomic(results_dir / "REPORT.md", "\n".join(lines))

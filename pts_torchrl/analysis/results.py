@@ -18,6 +18,7 @@ from __future__ import annotations
 import csv
 import functools
 import gzip
+import io
 import shutil
 import tempfile
 import warnings
@@ -27,6 +28,8 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
+
+from pts_torchrl._atomic import write_atomic
 
 __all__ = ["COLUMNS", "EpisodeRow", "EpisodeTable", "Metric", "Phase", "ResultsError", "append_episodes",
            "curve_rows", "read_episodes", "write_episodes"]
@@ -97,13 +100,13 @@ def _check_header(header: Sequence[str], path: Path) -> None:
 def write_episodes(path: str | Path, rows: Iterable[EpisodeRow]) -> Path:
     """Write ``rows`` to a new ``episodes.csv`` (replacing any file there)."""
     path = Path(path)
-    with path.open("w", newline="") as f:
-        writer = csv.writer(f)
-        writer.writerow(COLUMNS)
-        for row in rows:
-            _check_row(row, str(path))
-            writer.writerow(row.as_csv())
-    return path
+    text = io.StringIO(newline="")
+    writer = csv.writer(text)
+    writer.writerow(COLUMNS)
+    for row in rows:
+        _check_row(row, str(path))
+        writer.writerow(row.as_csv())
+    return write_atomic(path, text.getvalue())
 
 
 def append_episodes(path: str | Path, rows: Iterable[EpisodeRow]) -> Path:
@@ -113,12 +116,12 @@ def append_episodes(path: str | Path, rows: Iterable[EpisodeRow]) -> Path:
         return write_episodes(path, rows)
     with path.open(newline="") as f:
         _check_header(next(csv.reader(f), []), path)
-    with path.open("a", newline="") as f:
-        writer = csv.writer(f)
-        for row in rows:
-            _check_row(row, str(path))
-            writer.writerow(row.as_csv())
-    return path
+    text = io.StringIO(newline="")
+    writer = csv.writer(text)
+    for row in rows:
+        _check_row(row, str(path))
+        writer.writerow(row.as_csv())
+    return write_atomic(path, path.read_bytes() + text.getvalue().encode())
 
 
 def _invalid_rows(table: EpisodeTable) -> np.ndarray:

@@ -18,6 +18,7 @@ Example:
 from __future__ import annotations
 
 import csv
+import io
 import itertools
 import math
 import warnings
@@ -29,6 +30,7 @@ from typing import Literal
 import numpy as np
 import scipy.stats
 
+from pts_torchrl._atomic import write_atomic
 from pts_torchrl.analysis.results import EpisodeTable, Metric
 
 __all__ = ["EQUIVALENCE_MARGIN", "STATS_COLUMNS", "WINDOWS", "Equivalence", "StatRow", "TTest", "Window",
@@ -218,10 +220,9 @@ def pairwise_stats(table: EpisodeTable, experiment: str, methods: Sequence[str],
 
 def write_stats(path: str | Path, rows: Iterable[StatRow]) -> Path:
     """Write ``stats.csv`` with header :data:`STATS_COLUMNS`."""
-    path = Path(path)
-    with path.open("w", newline="") as f:
-        writer = csv.writer(f)
-        writer.writerow(STATS_COLUMNS)
-        for row in rows:
-            writer.writerow([f"{v:.10g}" if isinstance(v, float) else v for v in astuple(row)])
-    return path
+    text = io.StringIO(newline="")
+    writer = csv.writer(text)
+    writer.writerow(STATS_COLUMNS)
+    for row in rows:
+        writer.writerow([f"{v:.10g}" if isinstance(v, float) else v for v in astuple(row)])
+    return write_atomic(path, text.getvalue())

@@ -60,7 +60,7 @@ class Schedule:
             for block in run.blocks:
                 path = experiment.block_path(block)
                 if path.exists():
-                    run.results[block.first] = BlockResult.load(path)
+                    run.results[block.first] = BlockResult.load(path, experiment.tag(path))
                 else:
                     tasks.append(Task(experiment, block, weights))
         self._assemble()

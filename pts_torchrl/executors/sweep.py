@@ -10,6 +10,7 @@ window values and the p-value of Student's t-test against ``base``, from the poi
 from __future__ import annotations
 
 import csv
+import io
 import itertools
 import json
 import re
@@ -19,6 +20,7 @@ from pathlib import Path
 
 import yaml
 
+from pts_torchrl._atomic import save_figure, write_atomic
 from pts_torchrl.config import ConfigError, ExperimentConfig, load_config
 from pts_torchrl.trainers.experiment import Experiment
 from pts_torchrl.trainers.results_dir import LOCK, DirectoryLock, ResultsDirError, is_results_dir
@@ -64,21 +66,50 @@ def _label(index: int, values: dict) -> str:
 _SWEEP_FILES = {"grid.json", "sweep.csv", "sweep.png", "SWEEP.md", LOCK}
 
 
-def clear_sweep_dir(out: Path) -> None:
-    """Empty ``out`` for ``--force``: only a sweep of this tool (its summary files and results directories)."""
+class PointLocks:
+    """The locks of a sweep's point directories, held until the sweep ends: a ``resume`` or a ``run --force`` of
+    a point is refused meanwhile."""
+
+    def __init__(self) -> None:
+        self.held: dict[Path, DirectoryLock] = {}
+
+    def take(self, path: Path) -> None:
+        if path not in self.held:
+            self.held[path] = DirectoryLock(path)
+
+    def drop(self, path: Path) -> None:
+        lock = self.held.pop(path, None)
+        if lock is not None:
+            lock.release()
+
+    def __enter__(self) -> PointLocks:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        for path in list(self.held):
+            self.drop(path)
+
+
+def clear_sweep_dir(out: Path, locks: PointLocks) -> None:
+    """Empty ``out`` for ``--force``: only a sweep of this tool (its summary files and results directories), none
+    of whose points is in use. Call holding ``out``'s lock, once every point's config has been checked."""
     if not out.is_dir() or not any(out.iterdir()):
         return
-    strangers = [p.name for p in out.iterdir() if p.name not in _SWEEP_FILES and not is_results_dir(p)]
+    entries = [p for p in out.iterdir() if p.name != LOCK]
+    strangers = [p.name for p in entries if p.name not in _SWEEP_FILES and (p.is_symlink() or not is_results_dir(p))]
     if strangers:
         raise ResultsDirError(f"{out} is not a pts-torchrl sweep directory ({strangers[0]} is neither a sweep summary "
                               "nor a results directory); --force replaces only sweeps of this tool: choose another "
                               "--out or empty it yourself")
-    with DirectoryLock(out):
-        for entry in out.iterdir():
-            if entry.is_dir():
-                shutil.rmtree(entry)
-            elif entry.name != LOCK:
-                entry.unlink()
+    points = [p for p in entries if p.is_dir() and not p.is_symlink()]
+    for point in points:
+        locks.take(point)  # every point free before anything is deleted
+    for entry in entries:
+        if entry in points:
+            shutil.rmtree(entry)
+            locks.drop(entry)
+        else:
+            entry.unlink()
 
 
 def plan_points(config: Path, grid: list[tuple[str, list]], profile: str | None, overrides: list[str],
@@ -94,16 +125,25 @@ def plan_points(config: Path, grid: list[tuple[str, list]], profile: str | None,
     return points
 
 
-def prepare(points: list[Point]) -> list[Experiment]:
-    """Each point's experiment: a new directory gets its header; an existing one must hold the same config."""
+def check_points(points: list[Point]) -> None:
+    """Make each point's experiment (its memory estimate and device checked); writes nothing."""
+    for point in points:
+        point.experiment = Experiment(point.cfg, point.out)
+
+
+def prepare(points: list[Point], locks: PointLocks) -> list[Experiment]:
+    """Each point's experiment, its directory locked: a new directory gets its header; an existing one must hold
+    the same config (and its files are read, :meth:`Experiment.check_files`)."""
     experiments = []
     for point in points:
-        experiment = Experiment(point.cfg, point.out)
+        experiment = point.experiment or Experiment(point.cfg, point.out)
+        locks.take(point.out)
         saved = point.out / "config.yaml"
         if saved.exists():
             if load_config(saved) != point.cfg:
                 raise ConfigError(f"{point.out} holds another config than this sweep point; pass --force to "
                                   "replace the sweep, or --out for another directory")
+            experiment.check_files()
         else:
             experiment.write_header()
         point.experiment = experiment
@@ -128,10 +168,11 @@ def summarise(points: list[Point], grid: list[tuple[str, list]], out: Path) -> P
             rows.append({"point": point.out.name, **{key: json.dumps(point.values[key]) for key in keys},
                          "source_episodes": k, "window": window, "method": method, "mean": f"{mean:.10g}",
                          "p_vs_base": "" if method == "base" else f"{p_base.get((k, window, method), float('nan')):.4g}"})
-    with (out / "sweep.csv").open("w", newline="") as handle:
-        writer = csv.DictWriter(handle, ["point", *keys, "source_episodes", "window", "method", "mean", "p_vs_base"])
-        writer.writeheader()
-        writer.writerows(rows)
+    text = io.StringIO(newline="")
+    writer = csv.DictWriter(text, ["point", *keys, "source_episodes", "window", "method", "mean", "p_vs_base"])
+    writer.writeheader()
+    writer.writerows(rows)
+    write_atomic(out / "sweep.csv", text.getvalue())
     _figure(rows, points, out / "sweep.png")
     return _markdown(rows, points, keys, out / "SWEEP.md")
 
@@ -158,7 +199,7 @@ def _figure(rows: list[dict], points: list[Point], path: Path) -> None:
     axis.set_ylabel("mean over the target episodes (area)")
     axis.legend(fontsize=7)
     figure.tight_layout()
-    figure.savefig(path, dpi=120)
+    save_figure(figure, path, dpi=120)
     plt.close(figure)
 
 
@@ -181,8 +222,7 @@ def _markdown(rows: list[dict], points: list[Point], keys: list[str], path: Path
                 cells.append("-" if row is None else f"{float(row['mean']):.4g}{star}")
             lines.append(f"| {point.out.name} | " + " | ".join(cells) + " |")
         lines.append("")
-    path.write_text("\n".join(lines))
-    return path
+    return write_atomic(path, "\n".join(lines))
 
 
 def run_sweep(points: list[Point], grid: list[tuple[str, list]], out: Path, executor) -> Path:
@@ -195,5 +235,5 @@ def run_sweep(points: list[Point], grid: list[tuple[str, list]], out: Path, exec
     executor.run([point.experiment for point in points])
     for point in points:
         write_report(point.out)
-    (out / "grid.json").write_text(json.dumps(dict(grid), indent=2) + "\n")
+    write_atomic(out / "grid.json", json.dumps(dict(grid), indent=2) + "\n")
     return summarise(points, grid, out)

@@ -51,7 +51,7 @@ import json
 import os
 import pickle
 import platform
-import tempfile
+import io
 import zipfile
 from datetime import datetime, timezone
 from pathlib import Path
@@ -60,6 +60,7 @@ from typing import Any
 import torch
 
 import pts_torchrl
+from pts_torchrl._atomic import write_atomic
 from pts_torchrl.modules.linear_q import LinearQ
 from pts_torchrl.modules.source_policy import GreedySourcePolicy
 from pts_torchrl.modules.tabular import TabularEncoder
@@ -149,15 +150,9 @@ def save_source_policy(path: PathLike, policy: GreedySourcePolicy, *, source_env
         raise ArtifactError(path, f"the metadata must be plain JSON types (str keys, finite numbers): {error}") from error
     payload = dict(header, weight=weight, sha256=checksum(header, weight))
     path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(handle, "wb") as file:
-            torch.save(payload, file)
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
-    return path
+    buffer = io.BytesIO()
+    torch.save(payload, buffer)
+    return write_atomic(path, buffer.getbuffer())
 
 
 def read_artifact(path: PathLike) -> dict:

@@ -51,8 +51,8 @@ class BlockResult:
         return {"steps": self.steps, "returns": self.returns, "weights": self.weights, "agent_steps": self.agent_steps}
 
     @classmethod
-    def load(cls, path: Path) -> "BlockResult":
-        return cls(**load_checkpoint(path))
+    def load(cls, path: Path, tag: str | None = None) -> "BlockResult":
+        return cls(**load_checkpoint(path, tag))
 
 
 def check_trials_per_task(per_task: int | None) -> None:

@@ -9,11 +9,13 @@ artifacts do (:mod:`pts_torchrl.modules.artifact`).
 from __future__ import annotations
 
 import hashlib
-import os
+import io
 from pathlib import Path
 from typing import Any
 
 import torch
+
+from pts_torchrl._atomic import make_dirs, write_atomic
 
 FORMAT = "pts-torchrl.checkpoint"
 VERSION = 2
@@ -52,25 +54,29 @@ def content_sha256(obj: Any) -> str:
     return digest.hexdigest()
 
 
-def save_atomic(obj: Any, path: str | Path) -> Path:
-    """Write ``obj`` with its checksum to ``path``; a crash at any moment leaves the old or the new file."""
+def save_atomic(obj: Any, path: str | Path, root: str | Path | None = None, tag: str | None = None) -> Path:
+    """Write ``obj`` with its checksum to ``path``; a crash at any moment leaves the old or the new file.
+
+    Serialised in memory first, so a full disk is a :class:`~pts_torchrl._atomic.DiskFullError` and leaves no
+    temporary file; links below ``root`` are refused (:func:`~pts_torchrl._atomic.write_atomic`). ``tag`` (the
+    run and config the file belongs to) is checked by :func:`load_checkpoint`.
+    """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
+    make_dirs(path.parent, root)
     record = {"format": FORMAT, "version": VERSION, "sha256": content_sha256(obj), "payload": obj}
-    with open(tmp, "wb") as handle:
-        torch.save(record, handle)
-        handle.flush()
-        os.fsync(handle.fileno())
-    os.replace(tmp, path)
-    return path
+    if tag is not None:
+        record["tag"] = tag
+    buffer = io.BytesIO()
+    torch.save(record, buffer)
+    return write_atomic(path, buffer.getbuffer(), root)
 
 
-def load_checkpoint(path: str | Path) -> Any:
-    """The payload of a file written by :func:`save_atomic`, verified against its checksum.
+def load_checkpoint(path: str | Path, tag: str | None = None) -> Any:
+    """The payload of a file written by :func:`save_atomic`, verified against its checksum (and ``tag`` when
+    given and the file records one).
 
     Raises:
-        FileNotFoundError: no file. CheckpointError: damaged, edited or of another format.
+        FileNotFoundError: no file. CheckpointError: damaged, edited, of another format or another run.
     """
     path = Path(path)
     if not path.exists():
@@ -85,4 +91,6 @@ def load_checkpoint(path: str | Path) -> Any:
         raise CheckpointError(f"{path} is not a version-{VERSION} {FORMAT} file; {fix}")
     if content_sha256(record.get("payload")) != record.get("sha256"):
         raise CheckpointError(f"{path}: checksum mismatch (changed or damaged after it was written); {fix}")
+    if tag is not None and record.get("tag", tag) != tag:
+        raise CheckpointError(f"{path} belongs to another run (another config, seed or run: copied in?); {fix}")
     return record["payload"]

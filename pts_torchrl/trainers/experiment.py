@@ -10,8 +10,10 @@ uninterrupted one.
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import platform
+import re
 import zlib
 from pathlib import Path
 from typing import Callable
@@ -19,6 +21,7 @@ from typing import Callable
 import numpy as np
 import torch
 
+from pts_torchrl._atomic import make_dirs, write_atomic
 from pts_torchrl.analysis.results import curve_rows, write_episodes
 from pts_torchrl.config import ConfigError, ExperimentConfig, check_memory, config_to_dict, dump_config
 from pts_torchrl.modules.artifact import load_source_policy, save_source_policy
@@ -27,13 +30,21 @@ from pts_torchrl.trainers.checkpoint import load_checkpoint, save_atomic
 from pts_torchrl.trainers.deferred_stop import DeferredStop
 from pts_torchrl.trainers.factories import make_source_policy
 from pts_torchrl.trainers.fused_run import FusedRun
-from pts_torchrl.trainers.results_dir import write_manifest
+from pts_torchrl.trainers.results_dir import MANIFEST, ResultsDirError, record_episodes, write_manifest
 from pts_torchrl.trainers.runs import RunSetup, RunSpec, TorchRun
 
 
 def derived_seed(seed: int, label: str) -> int:
     """A stable per-run seed from the experiment seed and the run's label."""
     return (seed * 1_000_003 + zlib.crc32(label.encode())) % 2**31
+
+
+_BLOCK_NAME = re.compile(r"^(.+)\.trials-(\d+)-(\d+)$")
+
+
+def config_digest(cfg: ExperimentConfig) -> str:
+    """SHA-256 of the resolved config's values: what every run file of its results directory is tied to."""
+    return hashlib.sha256(json.dumps(config_to_dict(cfg), sort_keys=True).encode()).hexdigest()
 
 
 def plan_runs(cfg: ExperimentConfig) -> list[RunSpec]:
@@ -95,6 +106,7 @@ class Experiment:
         check_memory(cfg)
         self.cfg, self.out_dir, self.progress, self.after_save = cfg, Path(out_dir), progress, after_save
         self.plan = plan_runs(cfg)
+        self.digest = config_digest(cfg)
 
     @property
     def total_episodes(self) -> int:
@@ -105,10 +117,10 @@ class Experiment:
         self.out_dir.mkdir(parents=True, exist_ok=True)
         dump_config(self.cfg, self.out_dir / "config.yaml")
         write_manifest(self.out_dir, config_to_dict(self.cfg))
-        (self.out_dir / "versions.json").write_text(json.dumps(versions(), indent=2) + "\n")
+        write_atomic(self.out_dir / "versions.json", json.dumps(versions(), indent=2) + "\n")
         runs = [{"name": s.name, "phase": s.phase, "source_episodes": s.source_episodes, "method": s.method,
                  "seed": s.seed, "episodes": s.episodes} for s in self.plan]
-        (self.out_dir / "runs.json").write_text(json.dumps(runs, indent=2) + "\n")
+        write_atomic(self.out_dir / "runs.json", json.dumps(runs, indent=2) + "\n")
 
     def result_path(self, spec: RunSpec) -> Path:
         return self.out_dir / "runs" / f"{spec.name}.pt"
@@ -124,16 +136,55 @@ class Experiment:
         """A finished block of a run's trials (an executor's task), until the whole run is assembled."""
         return self.out_dir / "runs" / "blocks" / f"{block.name}.pt"
 
+    def tag(self, path: Path) -> str:
+        """What a run, block or checkpoint file is tied to: this config and the file's place in the directory."""
+        return f"{self.digest}:{path.parent.name}/{path.name}"
+
+    def _block_files(self) -> list[tuple[Path, str, int]]:
+        """``runs/blocks/``'s files as (path, run name, trials); a stray file is a :class:`ResultsDirError`."""
+        blocks, found = self.out_dir / "runs" / "blocks", []
+        names = {spec.name for spec in self.plan}
+        for path in sorted(blocks.iterdir()) if blocks.is_dir() else ():
+            match = _BLOCK_NAME.match(path.stem) if path.suffix == ".pt" else None
+            if match is None or match.group(1) not in names or int(match.group(2)) > int(match.group(3)):
+                if path.name.startswith(".") and ".tmp-" in path.name:
+                    continue  # a temporary of a killed write
+                raise ResultsDirError(f"{path} is not a block file of this run (NAME.trials-FIRST-LAST.pt of a "
+                                      "planned run); move it out of runs/blocks/")
+            found.append((path, match.group(1), int(match.group(3)) - int(match.group(2)) + 1))
+        return found
+
     def finished_episodes(self) -> int:
         """Episodes of the runs, and blocks of runs, already finished (for a resumed progress bar)."""
         done = sum(spec.episodes * self.cfg.trials for spec in self.plan if self.result_path(spec).exists())
-        blocks = self.out_dir / "runs" / "blocks"
         episodes = {spec.name: spec.episodes for spec in self.plan}
-        for path in blocks.glob("*.pt") if blocks.is_dir() else ():
-            name, trials = path.stem.split(".trials-")
-            first, last = map(int, trials.split("-"))
-            done += episodes.get(name, 0) * (last - first + 1)
-        return done
+        return done + sum(episodes[name] * trials for _, name, trials in self._block_files())
+
+    def check_files(self) -> None:
+        """Read every run, block and checkpoint file already there (checksum, and tied to this config), and check
+        each finished transferring source run's policy is there: a damaged or foreign file is refused before any
+        run is computed, not after."""
+        for spec in self.plan:
+            for path in (self.result_path(spec), self.checkpoint_path(spec)):
+                if path.exists():
+                    load_checkpoint(path, self.tag(path))
+            if (spec.phase == "source" and spec.episodes in self.cfg.transfer.source_episodes
+                    and self.result_path(spec).exists()):
+                self._policy(spec.episodes)
+        for path, _, _ in self._block_files():
+            load_checkpoint(path, self.tag(path))
+
+    def _policy(self, source_episodes: int):
+        path = self.policy_path(source_episodes)
+        if not path.exists():
+            run = self.out_dir / "runs" / f"source-{source_episodes}.pt"
+            raise ResultsDirError(f"{path} is missing: delete {run} and run `pts-torchrl resume {self.out_dir}` to "
+                                  "compute that source run and its policy again")
+        policy, metadata = load_source_policy(path, expected_env=self.cfg.source.env.name)
+        if metadata.get("extra", {}).get("config", self.digest) != self.digest:
+            raise ResultsDirError(f"{path} is the policy of another run (another config or seed: copied in?); delete "
+                                  f"it and runs/source-{source_episodes}.pt to compute it again")
+        return policy
 
     def run(self) -> Path:
         """Run every unfinished run, then write ``episodes.csv``; returns its path."""
@@ -146,8 +197,7 @@ class Experiment:
         """A target run's per-trial source Q weights, from its policy artifact (the source run must be done)."""
         if spec.phase == "source":
             return None
-        policy, _ = load_source_policy(self.policy_path(spec.source_episodes), expected_env=self.cfg.source.env.name)
-        return policy.q.weight
+        return self._policy(spec.source_episodes).q.weight
 
     def setup(self, spec: RunSpec) -> RunSetup:
         """What a run of all the trials needs; a target run loads its source policy artifact."""
@@ -157,7 +207,7 @@ class Experiment:
         """Run (or resume from its checkpoint) one run of the plan and write its results."""
         run = make_run(self.setup(spec))
         if self.checkpoint_path(spec).exists():
-            run.load_state_dict(load_checkpoint(self.checkpoint_path(spec)))
+            run.load_state_dict(load_checkpoint(self.checkpoint_path(spec), self.tag(self.checkpoint_path(spec))))
         with DeferredStop() as stop:  # Ctrl-C or SIGTERM: a checkpoint at the next step boundary, then the stop
             drive(run, spec.name, self.progress, lambda state: self._save(state, self.checkpoint_path(spec)),
                   self.cfg.checkpoint_every_s, stop)
@@ -166,11 +216,19 @@ class Experiment:
             self.checkpoint_path(spec).unlink(missing_ok=True)
 
     def save_run(self, spec: RunSpec, result: BlockResult) -> None:
-        """Write a finished run to ``runs/`` (and a source run's policy to ``policies/``)."""
+        """Write a finished run to ``runs/`` (and a source run's policy to ``policies/``); a run whose weights or
+        returns are not finite (diverged) is refused, not saved."""
+        finite = [torch.isfinite(t).all() for t in (result.returns, result.weights) if t is not None]
+        if not all(finite):
+            steps = f"{spec.phase}.learner.alpha"
+            steps = f"transfer.pts.beta or {steps}" if "pts" in spec.method else steps
+            raise ConfigError(f"run {spec.name} diverged (NaN or infinite Q weights or returns): lower {steps}")
         if spec.phase == "source" and spec.episodes in self.cfg.transfer.source_episodes:
+            make_dirs(self.policy_path(spec.episodes).parent, self.out_dir)
             policy = make_source_policy(self.cfg.source.features, result.weights)
             save_source_policy(self.policy_path(spec.episodes), policy, source_env=self.cfg.source.env.name,
-                               episodes=spec.episodes, seed=spec.seed, extra={"experiment": self.cfg.experiment})
+                               episodes=spec.episodes, seed=spec.seed,
+                               extra={"experiment": self.cfg.experiment, "config": self.digest})
         self._save({"steps": result.steps, "returns": result.returns}, self.result_path(spec))
 
     def save_block(self, block: Block, result: BlockResult) -> None:
@@ -178,7 +236,7 @@ class Experiment:
         self._save(result.state(), self.block_path(block))
 
     def _save(self, obj: dict, path: Path) -> None:
-        save_atomic(obj, path)
+        save_atomic(obj, path, self.out_dir, self.tag(path))
         if self.after_save is not None:
             self.after_save()
 
@@ -188,9 +246,11 @@ class Experiment:
         for spec in self.plan:
             if spec.phase == "source" and spec.episodes != self.cfg.source.episodes:
                 continue
-            result = load_checkpoint(self.result_path(spec))
+            result = load_checkpoint(self.result_path(spec), self.tag(self.result_path(spec)))
             rows.extend(curve_rows(self.cfg.experiment, spec.phase, spec.source_episodes, spec.method,
                                    result["steps"].numpy(), result["returns"].numpy()))
         path = self.out_dir / "episodes.csv"
         write_episodes(path, rows)
+        if (self.out_dir / MANIFEST).exists():
+            record_episodes(self.out_dir)
         return path

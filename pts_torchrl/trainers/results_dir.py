@@ -1,28 +1,36 @@
 """A results directory's safety: its manifest, an exclusive lock, and ``--force`` by atomic swap.
 
 ``manifest.json`` (written with the header) marks a directory as this tool's results and records the
-SHA-256 of ``config.yaml`` and the config itself, so ``resume`` refuses an edited config and says
-what changed. ``.lock`` is held with ``flock`` by the process writing or reading the directory (its
-pid inside). A ``--force`` run writes to a sibling temporary directory and swaps it in for the old
-results only once it has saved its first checkpoint or run file; only a recognised results
-directory (its manifest, nothing but the files this tool writes) is ever replaced.
+SHA-256 of ``config.yaml``, the config itself and (once written) the SHA-256 of ``episodes.csv``, so
+``resume`` and ``report`` refuse an edited config or an ``episodes.csv`` the run did not write. The
+process writing or reading the directory holds a ``flock`` on the directory itself (``.lock`` only
+records its pid: deleting it changes nothing). A ``--force`` run writes to a sibling temporary
+directory and swaps it in for the old results (one atomic exchange where the file system has it) only
+once it has saved its first checkpoint or run file; only a recognised results directory (its
+manifest, nothing but the files this tool writes) is ever replaced.
 """
 from __future__ import annotations
 
+import ctypes
+import errno
 import fcntl
 import hashlib
 import json
 import os
+import re
 import shutil
 import signal
 from pathlib import Path
 from typing import Any
+
+from pts_torchrl._atomic import LinkError, make_dirs, write_atomic
 
 MANIFEST = "manifest.json"
 FORMAT = "pts-torchrl.results"
 LOCK = ".lock"
 _OWN = {"config.yaml", "versions.json", "runs.json", MANIFEST, "episodes.csv", "stats.csv", "REPORT.md", LOCK,
         "runs", "policies", "checkpoint"}
+_TEMPORARY = re.compile(r"^\.(.+)\.tmp-\d+$")  # a write_atomic temporary left by a killed process
 
 
 class ResultsDirError(ValueError):
@@ -36,20 +44,37 @@ def _sha256(path: Path) -> str:
 def write_manifest(out: Path, config: dict[str, Any]) -> None:
     """Record ``config.yaml``'s hash and content (call after writing ``config.yaml``)."""
     manifest = {"format": FORMAT, "version": 1, "config_sha256": _sha256(out / "config.yaml"), "config": config}
-    (out / MANIFEST).write_text(json.dumps(manifest, indent=1) + "\n")
+    write_atomic(out / MANIFEST, json.dumps(manifest, indent=1) + "\n")
+
+
+def record_episodes(out: Path) -> None:
+    """Record the SHA-256 of the ``episodes.csv`` just written in the manifest."""
+    manifest = read_manifest(out)
+    manifest["episodes_sha256"] = _sha256(out / "episodes.csv")
+    write_atomic(out / MANIFEST, json.dumps(manifest, indent=1) + "\n")
+
+
+def _swapped_away(out: Path) -> list[Path]:
+    """Old results a ``--force`` swap moved aside and did not remove (a crash between its two renames)."""
+    return sorted(p for p in out.parent.glob(f".{out.name}.old-*") if (p / "config.yaml").is_file())
 
 
 def read_manifest(out: Path) -> dict[str, Any]:
     """The manifest of a results directory, or :class:`ResultsDirError` naming what is missing."""
     if not (out / "config.yaml").is_file():
+        aside = _swapped_away(out)
+        if aside:
+            raise ResultsDirError(f"{out} is not a results directory, but {aside[-1]} holds the results a --force "
+                                  f"run moved aside before it stopped: `mv {aside[-1]} {out}` restores them")
         raise ResultsDirError(f"{out} is not a results directory (no config.yaml); start it with `pts-torchrl run`")
     try:
         manifest = json.loads((out / MANIFEST).read_text())
-    except (OSError, ValueError):
+    except (OSError, ValueError, RecursionError):
         manifest = None
     if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
         raise ResultsDirError(f"{out}/{MANIFEST} is missing or damaged (a directory of an older pts-torchrl, or "
-                              f"edited); start a new run with `pts-torchrl run ... --out {out} --force`")
+                              f"edited); it cannot be resumed or replaced: start a new run with `--out NEW_DIR`, "
+                              f"or move {out} away yourself")
     return manifest
 
 
@@ -73,8 +98,22 @@ def verify_config(out: Path, current: dict[str, Any]) -> None:
                           f"configs: restore it, or start a new run with `pts-torchrl run CONFIG --out NEW_DIR`")
 
 
+def verify_episodes(out: Path) -> None:
+    """Refuse an ``episodes.csv`` other than the one the run wrote (edited, or copied from another run)."""
+    recorded = read_manifest(out).get("episodes_sha256")
+    if recorded is not None and _sha256(out / "episodes.csv") != recorded:
+        raise ResultsDirError(f"{out}/episodes.csv is not the file this run wrote (edited, or copied from another "
+                              f"run); `pts-torchrl resume {out}` writes it again from runs/")
+
+
 def _entries(path: Path) -> list[str]:
     return sorted(p.name for p in path.iterdir() if p.name != LOCK) if path.is_dir() else []
+
+
+def _own(name: str) -> bool:
+    temporary = _TEMPORARY.match(name)
+    name = temporary.group(1) if temporary else name
+    return name in _OWN or name.endswith(".png")
 
 
 def is_results_dir(path: Path) -> bool:
@@ -83,25 +122,39 @@ def is_results_dir(path: Path) -> bool:
         read_manifest(path)
     except ResultsDirError:
         return False
-    return all(name in _OWN or name.endswith(".png") for name in _entries(path))
+    return all(_own(name) for name in _entries(path))
+
+
+def _holder(path: Path) -> str:
+    try:
+        fd = os.open(path / LOCK, os.O_RDONLY | os.O_NOFOLLOW)
+    except OSError:
+        return "unknown"
+    try:
+        return os.read(fd, 32).decode(errors="replace").strip() or "unknown"
+    finally:
+        os.close(fd)
 
 
 class DirectoryLock:
-    """An exclusive ``flock`` on ``DIR/.lock`` holding this pid; refused, naming the holder, when taken."""
+    """An exclusive ``flock`` on the directory itself, held through an fd of this process (deleting ``.lock``
+    or renaming the directory does not release it); ``DIR/.lock`` records this pid. Refused, naming the
+    holder, when taken."""
 
     def __init__(self, path: Path) -> None:
-        path.mkdir(parents=True, exist_ok=True)
-        self.file = path / LOCK
-        self.fd = os.open(self.file, os.O_RDWR | os.O_CREAT, 0o644)
+        make_dirs(path)
+        self.fd = os.open(path, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
         try:
             fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            holder = os.read(self.fd, 32).decode(errors="replace").strip() or "unknown"
             os.close(self.fd)
-            raise ResultsDirError(f"{path} is in use by pts-torchrl process {holder} (lock {self.file}); wait for it "
-                                  "to finish or stop it, or choose another --out") from None
-        os.ftruncate(self.fd, 0)
-        os.write(self.fd, f"{os.getpid()}\n".encode())
+            raise ResultsDirError(f"{path} is in use by pts-torchrl process {_holder(path)}; wait for it to finish "
+                                  "or stop it, or choose another --out") from None
+        try:
+            write_atomic(path / LOCK, f"{os.getpid()}\n")
+        except BaseException:
+            self.release()
+            raise
 
     def release(self) -> None:
         if self.fd is not None:
@@ -113,6 +166,32 @@ class DirectoryLock:
 
     def __exit__(self, *exc_info: object) -> None:
         self.release()
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap two directories in one step (Linux ``renameat2(RENAME_EXCHANGE)``); ``False`` where unsupported."""
+    renameat2 = getattr(ctypes.CDLL(None, use_errno=True), "renameat2", None)
+    if renameat2 is None:
+        return False
+    at_fdcwd, rename_exchange = -100, 2
+    if renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange) == 0:
+        return True
+    code = ctypes.get_errno()
+    if code in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP):
+        return False
+    raise OSError(code, os.strerror(code), str(b))
+
+
+def _remove_abandoned(out: Path) -> None:
+    """Remove the ``.NAME.new-PID`` directories of killed ``--force`` runs into ``out`` (unlocked: their process
+    is gone); call holding ``out``'s lock."""
+    for path in out.parent.glob(f".{out.name}.new-*"):
+        try:
+            lock = DirectoryLock(path)
+        except (ResultsDirError, OSError):
+            continue  # a live run's
+        lock.release()
+        shutil.rmtree(path, ignore_errors=True)
 
 
 class FreshResults:
@@ -131,6 +210,7 @@ class FreshResults:
         self._check_replaceable()
         self.locks.append(DirectoryLock(self.out))
         try:
+            _remove_abandoned(self.out)
             if _entries(self.out):
                 self._check_replaceable()  # written by another process between the check and the lock
                 self.path = self.out.parent / f".{self.out.name}.new-{os.getpid()}"
@@ -148,6 +228,9 @@ class FreshResults:
         if not self.force:
             raise ResultsDirError(f"{out} already holds results; pass --force to replace them, --out for another "
                                   f"directory, or `pts-torchrl resume {out}` to finish an interrupted run")
+        if out.is_symlink():
+            raise LinkError(f"{out} is a symbolic link; --force swaps directories and would replace the link, not "
+                            f"the results it points to: pass --out {out.resolve()}")
         if not is_results_dir(out):
             raise ResultsDirError(f"{out} is not a pts-torchrl results directory (no {MANIFEST}, or files this "
                                   "tool does not write); --force replaces only results directories: choose another "
@@ -164,12 +247,15 @@ class FreshResults:
             stops = {signal.SIGINT, signal.SIGTERM}
             signal.pthread_sigmask(signal.SIG_BLOCK, stops)  # no Ctrl-C between the two renames
             try:
-                os.rename(self.out, trash)
-                try:
-                    os.rename(self.path, self.out)
-                except OSError:
-                    os.rename(trash, self.out)  # the old results back in place
-                    raise
+                if _exchange(self.path, self.out):
+                    trash = self.path  # now holds the old results
+                else:
+                    os.rename(self.out, trash)
+                    try:
+                        os.rename(self.path, self.out)
+                    except OSError:
+                        os.rename(trash, self.out)  # the old results back in place
+                        raise
                 self.path = self.out
             finally:
                 signal.pthread_sigmask(signal.SIG_UNBLOCK, stops)

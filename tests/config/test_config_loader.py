@@ -132,7 +132,7 @@ def test_wrong_type():
 
 
 @pytest.mark.parametrize(("override", "key", "allowed"), [
-    ("source.learner.alpha=-0.1", "source.learner.alpha", "(0.0, inf)"),
+    ("source.learner.alpha=-0.1", "source.learner.alpha", "(0.0, 1.0]"),
     ("target.learner.epsilon=1.5", "target.learner.epsilon", "[0.0, 1.0]"),
     ("target.learner.lmbda=-0.1", "target.learner.lmbda", "[0.0, 1.0]"),
     ("source.learner.gamma=0", "source.learner.gamma", "(0.0, 1.0]"),

@@ -43,10 +43,10 @@ def test_resume_reuses_finished_blocks(tmp_path):
 
 def test_a_two_by_one_sweep_writes_one_directory_per_point_and_a_summary(tmp_path, capsys):
     out = tmp_path / "sweep"
-    args = ["sweep", CONFIG, *TINY, "--grid", "transfer.pts.beta=[0.05, 0.5]", "--grid", "seed=[3]", "--out", str(out)]
+    args = ["sweep", CONFIG, *TINY, "--grid", "transfer.pts.beta=[0.05, 0.1]", "--grid", "seed=[3]", "--out", str(out)]
     assert main(args) == 0
     points = sorted(p.name for p in out.iterdir() if p.is_dir())
-    assert points == ["00-beta=0.05_seed=3", "01-beta=0.5_seed=3"]
+    assert points == ["00-beta=0.05_seed=3", "01-beta=0.1_seed=3"]
     for point in points:
         assert (out / point / "REPORT.md").exists() and (out / point / "stats.csv").exists()
     for name in ("sweep.csv", "sweep.png", "SWEEP.md", "grid.json"):
@@ -61,7 +61,7 @@ def test_a_two_by_one_sweep_writes_one_directory_per_point_and_a_summary(tmp_pat
         assert area[(point, "pts")] == float(stat["mean_b"]) and area[(point, "base")] == float(stat["mean_a"])
     assert all(r["p_vs_base"] for r in rows if r["method"] == "pts")
     summary = (out / "SWEEP.md").read_text()
-    assert "| 01-beta=0.5_seed=3 |" in summary and "## Window `area`" in summary
+    assert "| 01-beta=0.1_seed=3 |" in summary and "## Window `area`" in summary
     before = (out / "sweep.csv").read_bytes()
     assert main(args) == 0  # a finished sweep is re-used, not re-run
     assert (out / "sweep.csv").read_bytes() == before

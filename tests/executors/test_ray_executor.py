@@ -109,7 +109,7 @@ def done_blocks(finished: set[str]) -> set[str]:
 
 
 def test_a_two_by_one_sweep_on_ray_writes_the_local_summary(tmp_path):
-    grid = ["--grid", "transfer.pts.beta=[0.05, 0.5]", "--grid", "seed=[3]"]
+    grid = ["--grid", "transfer.pts.beta=[0.05, 0.1]", "--grid", "seed=[3]"]
     assert main(["sweep", CONFIG, *TINY, *grid, "--out", str(tmp_path / "local")]) == 0
     assert main(["sweep", CONFIG, *TINY, *grid, "--out", str(tmp_path / "ray"), *RAY]) == 0
     for name in ("sweep.csv", "SWEEP.md"):
