@@ -2,11 +2,14 @@
 every copy of that source.
 
 Numba stamps a cached function with the content hash of *its own* file, but a compiled function
-carries the code of every helper it calls: with the default stamp, editing only
+carries the code of every helper it calls, and numba compiles the module globals it reads (draw slots,
+``*Params`` defaults, Mario's tables) in as constants: with the default stamp, editing only
 ``kernels/traces.py`` kept the cached ``agent._run_trial`` alive and the old code ran. Here every
-function defined in :data:`SOURCES` (the ``kernels`` package, the Mario numba step, the Mountain Car
-parameter files) is stamped with one hash of all of them, so an edit anywhere recompiles everything
-that may include it.
+function defined in :data:`SOURCES` is stamped with one hash of all of them, so an edit anywhere
+recompiles everything that may include it. :data:`SOURCES` is derived, not listed: the ``kernels`` package
+and every module that uses its numba decorators or this cache, then every module of this package they
+import, transitively (:func:`kernel_sources`, an ``ast`` walk of every import statement, those inside
+functions included), so a constant moved to another module stays stamped.
 
 The builds live in a directory named by that hash, not by the files' location: ``$NUMBA_CACHE_DIR`` when set,
 else the user's numba cache (``~/.cache/numba`` on Linux), else the package's own ``__pycache__``. A second clone,
@@ -17,6 +20,7 @@ cache-locator API, :data:`CACHE` is ``False`` and the functions compile per proc
 """
 from __future__ import annotations
 
+import ast
 import functools
 import hashlib
 import os
@@ -25,21 +29,64 @@ import time
 from pathlib import Path
 
 _ROOT = Path(__file__).resolve().parent
-SOURCES: tuple[Path, ...] = (*sorted((_ROOT / "kernels").glob("*.py")), _ROOT / "envs" / "mario" / "physics_numba.py",
-                             _ROOT / "envs" / "mountain_car.py", _ROOT / "envs" / "mountain_car_3d.py",
-                             Path(__file__).resolve())
-"""The files whose numba functions share one source stamp (with the env files whose ``*Params`` defaults the
-kernels compile in as constants)."""
+_USES_NUMBA = ("pts_torchrl.kernels._jit", "pts_torchrl._numba_cache")  # the decorators that compile with the cache
+
+
+def _module_file(root: Path, name: str) -> Path | None:
+    """The file of module ``name`` of the package at ``root`` (``None`` outside it or where there is none)."""
+    parts = name.split(".")
+    if parts[0] != root.name:
+        return None
+    base = root.joinpath(*parts[1:])
+    for candidate in (base.with_suffix(".py"), base / "__init__.py"):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def _imported(root: Path, path: Path) -> set[Path]:
+    """The package's files that ``path`` imports (``from a.b import c`` may name the module ``a.b.c``)."""
+    package = path.relative_to(root.parent).parts[:-1]  # the package a relative import starts from
+    names = []
+    for node in ast.walk(ast.parse(path.read_bytes(), str(path))):
+        if isinstance(node, ast.Import):
+            names += [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            stem = ".".join([*package[:len(package) - node.level + 1], *([node.module] if node.module else [])]
+                            ) if node.level else node.module or ""
+            names += [stem, *(f"{stem}.{alias.name}" for alias in node.names)]
+    return {file for file in map(functools.partial(_module_file, root), names) if file is not None}
+
+
+def kernel_sources(root: Path = _ROOT) -> tuple[Path, ...]:
+    """Every file of the package at ``root`` a compiled function may read: ``kernels/*.py`` and the files that use
+    the numba decorators of this cache, then, transitively, every file of the package they import."""
+    files = sorted(root.rglob("*.py"))
+    todo = [p for p in files if p.parent == root / "kernels" or any(m in p.read_text() for m in _USES_NUMBA)]
+    seen: set[Path] = set()
+    while todo:
+        path = todo.pop()
+        if path not in seen:
+            seen.add(path)
+            todo += sorted(_imported(root, path) - seen)
+    return tuple(sorted(seen))
+
+
+SOURCES: tuple[Path, ...] = kernel_sources()
+"""The files whose numba functions share one source stamp: :func:`kernel_sources` of this package (this file
+among them)."""
 
 STALE_AFTER_DAYS = 30
 """A build directory of another source stamp unused this long is removed when a new one is made."""
 
 
-def source_stamp(files: tuple[Path, ...] = SOURCES) -> str:
-    """SHA-256 over the names and contents of ``files``: the cache's freshness key."""
+def source_stamp(files: tuple[Path, ...] = SOURCES, root: Path = _ROOT) -> str:
+    """SHA-256 over the paths (relative to ``root``'s parent; names outside it) and contents of ``files``: the
+    cache's freshness key."""
     digest = hashlib.sha256()
     for path in files:
-        digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+        label = path.relative_to(root.parent).as_posix() if root in path.parents else path.name
+        digest.update(label.encode() + b"\0" + path.read_bytes() + b"\0")
     return digest.hexdigest()
 
 
