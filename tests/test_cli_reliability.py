@@ -271,6 +271,14 @@ def test_force_refuses_an_out_that_is_a_link(finished, tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["L", "real"] and _files(real) == before
 
 
+def test_an_out_that_is_a_link_to_a_directory_is_used_without_force(tmp_path, capsys):
+    (tmp_path / "real").mkdir()
+    (tmp_path / "L").symlink_to(tmp_path / "real")
+    assert _run(tmp_path / "L") == 0
+    assert main(["resume", str(tmp_path / "L"), "--quiet"]) == 0 and main(["report", str(tmp_path / "L")]) == 0
+    assert (tmp_path / "real" / "REPORT.md").is_file() and (tmp_path / "L").is_symlink()
+
+
 # 12. smaller points
 def test_deeply_nested_yaml_and_manifest_are_one_line_errors(finished, tmp_path, capsys):
     (tmp_path / "deep.yaml").write_text("a: " + "[" * 20000 + "]" * 20000 + "\n")

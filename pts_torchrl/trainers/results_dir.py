@@ -23,7 +23,7 @@ import signal
 from pathlib import Path
 from typing import Any
 
-from pts_torchrl._atomic import LinkError, make_dirs, write_atomic
+from pts_torchrl._atomic import LinkError, write_atomic
 
 MANIFEST = "manifest.json"
 FORMAT = "pts-torchrl.results"
@@ -142,7 +142,7 @@ class DirectoryLock:
     holder, when taken."""
 
     def __init__(self, path: Path) -> None:
-        make_dirs(path)
+        path.mkdir(parents=True, exist_ok=True)  # the directory itself may be a link (an --out the user chose)
         self.fd = os.open(path, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
         try:
             fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
