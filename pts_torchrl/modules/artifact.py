@@ -47,11 +47,11 @@ Example:
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import os
 import pickle
 import platform
-import io
 import zipfile
 from datetime import datetime, timezone
 from pathlib import Path
