@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from pts_torchrl.config import load_config
-from pts_torchrl.kernels import FusedAgent, make_tiles
+from pts_torchrl.kernels import AgentOptions, FusedAgent, make_tiles
 from pts_torchrl.experiments.blocks import Block, block_setup
 from pts_torchrl.experiments.experiment import plan_runs
 from pts_torchrl.experiments.factories import make_encoder
@@ -65,8 +65,10 @@ def test_fused_td_target_discounts_the_next_value():
     delta = r + gamma max q' - Q(x, a) = -1 + 2.7 + 1 = 2.7, alpha delta = 0.27; the older trace is
     (gamma lambda) = 0.81 at the update and every trace decays by 0.81 after it."""
     gamma, gl = 0.9, 0.81
-    agent = FusedAgent.create("mc2d", make_tiles(2, 10, [-1.2, -0.07], [0.6, 0.07]), batch=1, algorithm="q_lambda",
-                              alpha=0.1, gamma=gamma, lmbda=0.9, epsilon=0.1, cap=5000)
+    agent = FusedAgent.create("mc2d", make_tiles(2, 10, [-1.2, -0.07], [0.6, 0.07]),
+                              AgentOptions("q_lambda", alpha=0.1, gamma=gamma, lmbda=0.9, epsilon=0.1,
+                                           cap=5000),
+                              batch=1)
     st = agent.allocate()
     st.theta[0, :, 58] = [1.0, 0.5, -1.0]
     st.theta[0, :, 180] = [2.0, 0.5, 0.0]
