@@ -47,8 +47,8 @@ class TransferShaping(TensorDictModuleBase):
             :meth:`end_shaping` gives the end's ``F_end`` (:class:`EpisodeStartPotential`).
     """
 
-    def __init__(self, source_policy: SourcePolicy, mapping: InterTaskMapping, phi: nn.Module, phi_learner: nn.Module,
-                 gamma: float, static: bool = False, *, phi_reads: str = "features",
+    def __init__(self, source_policy: SourcePolicy, mapping: InterTaskMapping, phi: nn.Module | None,
+                 phi_learner: nn.Module | None, gamma: float, static: bool = False, *, phi_reads: str = "features",
                  encoder: nn.Module | None = None, episode_end: EpisodeEnd = "standard",
                  batch_size: int | None = None, device: torch.device | str | None = None) -> None:
         super().__init__()
@@ -141,7 +141,9 @@ class TransferShaping(TensorDictModuleBase):
 
 
 class PolicyTransferShaping(TransferShaping):
-    """The paper's PTS: Phi a :class:`LinearQ` (starting at 0) learned by SARSA(lambda) with step size ``beta``.
+    """The paper's PTS: Phi a :class:`LinearQ` (starting at 0) learned by SARSA(lambda) with step size ``beta``;
+    with ``static=True`` the fixed potential ``Phi = R_pi`` (no Phi table or traces are allocated: ``phi`` and
+    ``learner`` are ``None``).
 
     Tabular Q-learning on ``r + F`` converges towards the optimal values of ``r + R_pi``: acting on Q
     alone (the paper's choice, the default) follows the advice and is *not* policy invariant; acting on
@@ -172,8 +174,11 @@ class PolicyTransferShaping(TransferShaping):
                  device: torch.device | str | None = None, episode_end: EpisodeEnd = "standard") -> None:
         if encoder is not None and encoder.n_features != n_features:
             raise ValueError(f"the encoder has {encoder.n_features} features, Phi was given n_features={n_features}")
-        phi = LinearQ(batch_size, mapping.n_target_actions, n_features, n_active, 0.0, dtype=dtype, device=device)
-        learner = TDLambda(phi, "sarsa_lambda", alpha=beta, gamma=gamma, lmbda=lmbda, trace_threshold=trace_threshold)
+        phi = learner = None  # static: Phi = R_pi, no table and no traces
+        if not static:
+            phi = LinearQ(batch_size, mapping.n_target_actions, n_features, n_active, 0.0, dtype=dtype, device=device)
+            learner = TDLambda(phi, "sarsa_lambda", alpha=beta, gamma=gamma, lmbda=lmbda,
+                               trace_threshold=trace_threshold)
         super().__init__(source_policy, mapping, phi, learner, gamma, static,
                          phi_reads="features" if encoder is None else "encoder", encoder=encoder,
                          episode_end=episode_end, batch_size=batch_size, device=device)

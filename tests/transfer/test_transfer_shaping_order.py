@@ -58,7 +58,7 @@ def test_static_pts_is_the_difference_of_r_pi():
     f = pts.shaping(s, a, s, s_next, a_next, s_next, terminated, terminated)
     expected = GAMMA * (~terminated) * table[s_next[:, 0], a_next] - table[s[:, 0], a]
     assert torch.allclose(f, expected, atol=1e-12) and bool(terminated.any())
-    assert not bool(pts.phi.exact_weight().any())  # the static potential learns nothing
+    assert pts.phi is None and pts.learner is None  # the static potential has no table to learn
 
 
 def test_pts_is_the_same_beside_an_mlp_q_head():
