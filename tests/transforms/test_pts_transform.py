@@ -106,7 +106,7 @@ def test_collector_postproc_keeps_the_reward_shape_and_dtype(batch_size):
 def tiny_pts(**kwargs) -> PTSTransform:
     coder = TileCoder(1, 2, RANGES)
     return PTSTransform(PolicyTransferShaping(SOURCE, identity_mapping(2), 2, coder.n_features, 1, 0.1, 0.99, 0.9,
-                                              encoder=coder), **kwargs)
+                                              encoder=coder), **{"truncates": False, **kwargs})
 
 
 def rollout_batch(max_episode_steps: int = 20) -> TensorDict:
@@ -115,6 +115,8 @@ def rollout_batch(max_episode_steps: int = 20) -> TensorDict:
 
 
 def test_misuse_is_a_clear_error():
+    with pytest.raises(ValueError, match="policy=.*truncates=False"):
+        tiny_pts(truncates=True)  # refused at construction, not at the first truncation
     with pytest.raises(RuntimeError, match="postproc"):
         TransformedEnv(CartPoleEnv(batch_size=2), tiny_pts())
     with pytest.raises(RuntimeError, match="replay buffer"):
@@ -140,7 +142,7 @@ def test_given_next_actions_and_one_hot_actions_give_the_same_f(encoding):
     batch, online_f = online_trajectory("linear", coder, None)
     if encoding == "next_action":  # a' of every step given: no policy needed at truncations
         batch.set(("next", "action"), batch["next", "online_action"])
-        pts = PTSTransform(make_shaping("linear", coder, None))
+        pts = PTSTransform(make_shaping("linear", coder, None), truncates=False)
     else:
         batch.set("action", nn.functional.one_hot(batch["action"], 2).to(torch.int64))
         pts = PTSTransform(make_shaping("linear", coder, None),
