@@ -31,7 +31,12 @@ class TransferShaping(TensorDictModuleBase):
     ``Phi_t(s, a)``; update Phi on ``(s, a, -R_pi, s', a')``; compute F with the updated Phi.
     ``static=True`` uses the fixed potential ``Phi = R_pi`` (the paper's Eq. 2). The online trainer
     (:meth:`shaping_reward`), the tensordict ``forward`` and :class:`~pts_torchrl.transforms.PTSTransform`
-    all call :meth:`shaping`.
+    all call :meth:`shaping`. ``eval()`` freezes Phi (no update; F from the fixed Phi), ``train()`` (the
+    default) resumes its learning, as TorchRL's ``RNDTransform`` learns only ``if self.training``.
+
+    Phi and its learner are passed in here (any head, any learner: e.g. a :class:`ModulePotential` with a
+    :class:`~pts_torchrl.learners.SemiGradientTD` of your optimiser); :class:`PolicyTransferShaping` configures
+    the paper's (``beta``, ``lmbda``, ``trace_threshold``), :class:`NeuralTransferShaping` takes ``optimizer``.
 
     Args:
         source_policy, mapping: pi_src and the inter-task mapping.
@@ -110,8 +115,9 @@ class TransferShaping(TensorDictModuleBase):
         phi_sa = self.phi.value(features, action).to(torch.float64)
         if not standard:  # Phi is never ended: no terminal, no cut
             terminated = done = torch.zeros_like(done)
-        self.learner.update(features, action, -self.secondary_reward(observation, action), self.phi.values(next_features),
-                            next_action, torch.ones_like(done), terminated, done, active)
+        if self.training:  # eval(): Phi frozen, F still computed
+            self.learner.update(features, action, -self.secondary_reward(observation, action),
+                                self.phi.values(next_features), next_action, torch.ones_like(done), terminated, done, active)
         if self.episode_end == "framework":
             phi_sa = torch.where(self.start_potential.unset, self.phi.value(features, action).to(torch.float64), phi_sa)
         if not standard:
