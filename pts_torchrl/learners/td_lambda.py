@@ -30,8 +30,8 @@ class TDLambda(nn.Module):
        otherwise ``e <- gamma lambda e``, traces under ``trace_threshold`` dropped.
 
     The traces are applied lazily (:class:`~pts_torchrl.learners.lazy_traces.LazyTraces`): per step the
-    work is O(n_active x actions); ``q``'s reads see the pending updates, :meth:`flush` writes them into
-    ``q.weight`` once every trial's last step has ended (the online trainer does at a run's end). With float64
+    work is O(n_active x actions); ``q``'s reads and ``q.weight`` see the pending updates, :meth:`flush` writes
+    them into ``q.applied_weight`` once every trial's last step has ended (the online trainer does at a run's end). With float64
     tables on the CPU a step is two compiled calls (``LazyTraces``' ``"kernels"`` backend, the fused engine's
     trace functions); ``learner.traces.backend = "torch"`` runs torch operations instead, with the same bits.
 
@@ -49,7 +49,7 @@ class TDLambda(nn.Module):
         >>> features, nothing = torch.tensor([[2]]), torch.tensor([False])
         >>> delta = learner.update(features, torch.tensor([1]), torch.tensor([-1.0]), torch.zeros(1, 2),
         ...                        torch.tensor([0]), torch.tensor([True]), nothing, nothing)
-        >>> delta, q.exact_weight()[0, 1, 2]  # the raw q.weight holds the update as pending until a flush
+        >>> delta, q.weight[0, 1, 2]  # exact: q.applied_weight holds the update as pending until a flush
         (tensor([-1.], dtype=torch.float64), tensor(-0.5000))
     """
 
@@ -65,8 +65,8 @@ class TDLambda(nn.Module):
             raise ValueError(f"need alpha > 0, 0 < gamma <= 1, 0 <= lambda <= 1; got {alpha}, {gamma}, {lmbda}")
         self.q, self.algorithm = q, algorithm
         self.alpha, self.gamma, self.lmbda = alpha, gamma, lmbda
-        self.traces = LazyTraces(q.weight.shape[0], q.n_actions, q.n_features, q.n_active, gamma * lmbda,
-                                 trace_threshold, device=q.weight.device)
+        self.traces = LazyTraces(q.applied_weight.shape[0], q.n_actions, q.n_features, q.n_active, gamma * lmbda,
+                                 trace_threshold, device=q.applied_weight.device)
         q.attach(self.traces)
 
     def update(self, features: torch.Tensor, action: torch.Tensor, reward: torch.Tensor, next_action_value: torch.Tensor,
@@ -79,7 +79,7 @@ class TDLambda(nn.Module):
         """
         if active is None:
             active = torch.ones_like(done)
-        weights = [self.q.weight]
+        weights = [self.q.applied_weight]
         q_sa = self._start(weights, features, action, active, True)
         standard = self.episode_end == "standard"
         discount = self.gamma * (~terminated | (not standard)).to(torch.float64)
@@ -109,7 +109,7 @@ class TDLambda(nn.Module):
         ``mario_code`` sets the trace of ``(x_T, a_T)`` to 1 first (a visit, replacing: its code sets the
         trace after each update).
         """
-        weights = [self.q.weight]
+        weights = [self.q.applied_weight]
         mario_code = self.episode_end == "mario_code"
         q_end = self._start(weights, features, action, ended, mario_code)
         delta = torch.where(ended, shaping.to(torch.float64) - q_end, torch.zeros_like(q_end))
@@ -128,8 +128,8 @@ class TDLambda(nn.Module):
             raise
 
     def flush(self) -> None:
-        """Write every pending update into ``q.weight`` and retire the visits (once nothing more runs)."""
-        self.traces.materialize([self.q.weight], in_place=True)
+        """Write every pending update into ``q.applied_weight`` and retire the visits (once nothing more runs)."""
+        self.traces.materialize([self.q.applied_weight], in_place=True)
 
 
 def WatkinsQLambda(q: LinearQ, alpha: float, gamma: float, lmbda: float, trace_threshold: float = 1e-3) -> TDLambda:

@@ -59,8 +59,8 @@ class TrialQ(nn.Module):
 
     def __init__(self, source: GreedyPolicy, trial: int) -> None:
         super().__init__()
-        if not 0 <= trial < source.q.weight.shape[0]:
-            raise ValueError(f"the source policy holds trials 0..{source.q.weight.shape[0] - 1}, got trial={trial}")
+        if not 0 <= trial < source.q.applied_weight.shape[0]:
+            raise ValueError(f"the source policy holds trials 0..{source.q.applied_weight.shape[0] - 1}, got trial={trial}")
         self.coder = source.coder
         self.register_buffer("weight", source.q.weight[trial].clone())
 
