@@ -199,7 +199,10 @@ class LazyTraces(nn.Module):
         """Replacing traces at ``(x, a)``: flush the old visits of ``features`` ``[B, n]``, then they are live
         under ``action`` ``[B]`` at ``now``."""
         ordered = features.sort(-1).values
-        if bool((ordered[:, 1:] == ordered[:, :-1]).any()):
+        repeated = (ordered[:, 1:] == ordered[:, :-1]).any()
+        if features.device.type != "cpu":  # no host sync: a device-side assert
+            torch._assert_async(~repeated, "LazyTraces: the active features of a step must be distinct")
+        elif bool(repeated):
             _duplicate_error()
         visit_time, visit_action = self._visits(features)
         self._flush(weights, features, visit_time, visit_action, active[:, None] & (visit_time >= 0), self.now)

@@ -96,7 +96,7 @@ class PolicyReuse(Exploration):
         if self.psi.ndim:
             self.psi.copy_(torch.where(mask, self.psi * self.decay, self.psi))
         else:
-            self.psi.mul_(self.decay ** int(mask.sum()))
+            self.psi.mul_(self.decay ** mask.sum().to(torch.float64))  # as anneal: no host sync
 
     def anneal(self, batch: TensorDictBase) -> None:
         """:meth:`end_episodes` for every episode that ended in a collected ``batch`` ``[*B, T]`` (``done_key``)."""

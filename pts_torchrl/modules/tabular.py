@@ -37,7 +37,10 @@ class TabularEncoder(TensorDictModuleBase):
         state = state.reshape(state.shape[0], -1)
         if state.shape[1] != 1 or state.dtype not in (torch.int64, torch.int32):
             raise ValueError(f"TabularEncoder expects integer state indices of shape [B], got {state.dtype} {list(state.shape)}")
-        if bool(((state < 0) | (state >= self.n_features)).any()):
+        out_of_range = ((state < 0) | (state >= self.n_features)).any()
+        if state.device.type != "cpu":  # no host sync: a device-side assert
+            torch._assert_async(~out_of_range, "TabularEncoder: state index out of range")
+        elif bool(out_of_range):
             raise ValueError(f"state index out of range [0, {self.n_features})")
         return state.to(torch.int64)
 

@@ -125,8 +125,11 @@ class TileCoder(TensorDictModuleBase):
         if self.backend != "torch" and runs_compiled("TileCoder", self.backend, self._fits(observation),
                                                      "float observations and float64 buffers on the CPU"):
             return self._compiled_indices(observation)
-        # NaN would become index INT64_MIN (+-inf clip into the range); one reduction, exact check only if NaN
-        if math.isnan(observation.sum().item()) and bool(torch.isnan(observation).any()):
+        # NaN would become index INT64_MIN (+-inf clip into the range): on the CPU one reduction, exact check only
+        # if NaN; elsewhere a device-side assert (no host sync)
+        if observation.device.type != "cpu":
+            torch._assert_async(~torch.isnan(observation).any(), "TileCoder: observation holds NaN")
+        elif math.isnan(observation.sum().item()) and bool(torch.isnan(observation).any()):
             self._refuse_nan(observation)
         return tile_indices(observation, self.low, self.high, self.scale, self.offsets, self.tiles, self.strides, self.tiling_base)
 

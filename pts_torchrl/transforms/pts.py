@@ -109,7 +109,9 @@ class PTSTransform(Transform):
         """Refuse rows that are not trajectories in time order: ``s'`` of a step not done is the next step's ``s``."""
         observation, next_observation = steps.get(self.observation_key), steps.get(("next", self.observation_key))
         n, length = done.shape
-        same = (next_observation[:, :-1] == observation[:, 1:]).reshape(n, length - 1, -1).all(-1) if length > 1 else done[:, :0]
+        same = done[:, :0]  # one step: nothing to compare
+        if length > 1:
+            same = (next_observation[:, :-1] == observation[:, 1:]).reshape(n, length - 1, -1).all(-1)
         ordered = same | done[:, :-1]
         if done.device.type != "cpu":  # no host sync: a device-side assert
             torch._assert_async(ordered.all(), "PTSTransform: the batch is not trajectories in time order")
