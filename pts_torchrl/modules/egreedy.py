@@ -90,12 +90,15 @@ class Exploration(TensorDictModuleBase):
     of Q (first maximiser), without exploration or reuse. Draws are read from ``draws_key`` when present
     (the paper path's shared draws) and otherwise made on the input's device. ``epsilon`` anneals
     linearly to ``eps_end`` over ``annealing_num_steps`` calls of :meth:`step`, as in ``EGreedyModule``.
-    ``backend`` is :func:`epsilon_greedy`'s (compiled on the CPU, or torch operations).
+    ``backend`` is :func:`epsilon_greedy`'s (compiled on the CPU, or torch operations). ``epsilon`` is a buffer of
+    ``dtype``: by default float32 with a ``spec`` (``EGreedyModule``'s), float64 without (the paper path, whose
+    float64 draws it is compared with).
     Subclasses define ``select(action_value [N, A], observation [N, ...], draws [N, N_DRAWS])``.
     """
 
     def __init__(self, epsilon: float, eps_end: float | None, annealing_num_steps: int, spec, keys: dict,
-                 generator: torch.Generator | None, device, persistent: bool, backend: Backend = "auto") -> None:
+                 generator: torch.Generator | None, device, persistent: bool, backend: Backend = "auto",
+                 dtype: torch.dtype | None = None) -> None:
         super().__init__()
         self.backend = check_backend(type(self).__name__, backend)
         for name, value in (("epsilon", epsilon), ("eps_end", epsilon if eps_end is None else eps_end)):
@@ -110,7 +113,8 @@ class Exploration(TensorDictModuleBase):
         self.spec, self.keys, self.generator = spec, keys, generator
         self.eps_init, self.eps_end = epsilon, epsilon if eps_end is None else eps_end
         self.annealing_num_steps = annealing_num_steps
-        self.register_buffer("epsilon", torch.tensor(float(epsilon), dtype=torch.float64, device=device),
+        dtype = (torch.float64 if spec is None else torch.float32) if dtype is None else dtype
+        self.register_buffer("epsilon", torch.tensor(float(epsilon), dtype=dtype, device=device),
                              persistent=persistent)
         self.out_keys = [keys["action_key"], keys["greedy_key"]]
 
@@ -163,6 +167,7 @@ class EpsilonGreedy(Exploration):
         action_value_key, action_key, greedy_key, draws_key: tensordict keys.
         generator: the torch.Generator used when no draws are given. device: of the buffers.
         backend: :func:`epsilon_greedy`'s (``"auto"``, ``"torch"`` or ``"kernels"``).
+        dtype: of ``epsilon`` (``None``: float32 with a spec, as ``EGreedyModule``'s; float64 without).
 
     Example:
         >>> import torch
@@ -187,10 +192,11 @@ class EpsilonGreedy(Exploration):
         generator: torch.Generator | None = None,
         device: torch.device | str | None = None,
         backend: Backend = "auto",
+        dtype: torch.dtype | None = None,
     ) -> None:
         keys = dict(action_value_key=action_value_key, action_key=action_key, greedy_key=greedy_key, draws_key=draws_key)
         super().__init__(epsilon, eps_end, annealing_num_steps, spec, keys, generator, device, persistent=True,
-                         backend=backend)
+                         backend=backend, dtype=dtype)
         self.in_keys = [action_value_key]
 
     def select(self, action_value: torch.Tensor, observation: torch.Tensor | None,

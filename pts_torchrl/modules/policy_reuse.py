@@ -17,7 +17,7 @@ class PolicyReuse(Exploration):
 
     Probabilistic policy reuse (Fernandez & Veloso 2006), a drop-in for TorchRL's ``EGreedyModule``
     (:class:`~pts_torchrl.modules.egreedy.Exploration`: action spec, exploration type, any batch
-    shape, draws on the input's device, epsilon annealed by :meth:`step`). psi is a buffer: ``[B]``
+    shape, draws on the input's device, epsilon annealed by :meth:`step`, float32 with a spec). psi is a buffer: ``[B]``
     (one per trial, the paper path) with ``batch_size``, else one scalar. It is multiplied by
     ``decay`` at the end of every episode: :meth:`end_episodes` (the paper path, per trial) or
     :meth:`anneal` on a collected batch (reads ``("next", "done")``). Ambiguous mappings are sampled.
@@ -57,11 +57,12 @@ class PolicyReuse(Exploration):
         generator: torch.Generator | None = None,
         device: torch.device | str | None = None,
         backend: Backend = "auto",
+        dtype: torch.dtype | None = None,
     ) -> None:
         keys = dict(action_value_key=action_value_key, observation_key=observation_key, action_key=action_key,
                     greedy_key=greedy_key, draws_key=draws_key)
         super().__init__(epsilon, eps_end, annealing_num_steps, spec, keys, generator, device, persistent=False,
-                         backend=backend)
+                         backend=backend, dtype=dtype)
         for name, value in (("psi", psi), ("decay", decay)):
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"PolicyReuse {name} must lie in [0, 1], got {value}")

@@ -97,3 +97,16 @@ def test_psi_decays_once_per_finished_episode_inside_a_collector(batch_size):
     assert ended.sum() >= 9
     expected = 0.9 ** (ended if batch_size else ended.sum())
     torch.testing.assert_close(ppr.psi, expected.double())
+
+
+@pytest.mark.parametrize("make", [lambda spec: EpsilonGreedy(1.0, eps_end=0.1, annealing_num_steps=50, spec=spec),
+                                  lambda spec: PolicyReuse(PUSH_RIGHT, identity_mapping(2), epsilon=1.0, eps_end=0.1,
+                                                           annealing_num_steps=50, spec=spec)])
+def test_with_a_spec_epsilon_has_egreedy_modules_dtype(make):
+    spec = CartPoleEnv(batch_size=2).action_spec_unbatched
+    ours, theirs = make(spec), EGreedyModule(spec, eps_init=1.0, eps_end=0.1, annealing_num_steps=50)
+    assert ours.epsilon.dtype == theirs.eps.dtype == torch.float32 and make(None).epsilon.dtype == torch.float64
+    for frames in (1, 7, 30):
+        ours.step(frames)
+        theirs.step(frames)
+        assert abs(float(ours.epsilon) - float(theirs.eps)) < 1e-6
