@@ -13,6 +13,8 @@ gymnasium's ``CartPole-v1`` through torchrl's ``GymEnv`` (the heavy pole set on 
 Per method the table gives, as mean +- sd over seeds: the mean length of the target's training episodes,
 of those that ended in the last quarter of the frames, and of one greedy evaluation episode per env copy
 (capped at ``max_episode_steps``), with Student's t-test against ``base`` over the seeds. Longer is better.
+The per-seed log and results.json add the mean unshaped return of the training episodes (PTS writes r + F to
+``("next", "reward")``: returns are read from ``("next", "unshaped_reward")``).
 """
 from __future__ import annotations
 
@@ -90,7 +92,7 @@ def make_env(heavy: bool, gym: bool, seed: int, s: Settings):
 
 
 def train(env, s: Settings, seed: int, method: str = "base", source: ActorSourcePolicy | None = None):
-    """One DQN run; returns the actor and the lengths of its training episodes with the frame each ended at."""
+    """One DQN run; returns the actor and its training episodes: (the frame each ended at, length, unshaped return)."""
     torch.manual_seed(seed)
     spec = env.action_spec_unbatched
     actor = QValueActor(MLP(in_features=4, out_features=2, num_cells=[s.hidden, s.hidden]), in_keys=["observation"],
@@ -113,13 +115,19 @@ def train(env, s: Settings, seed: int, method: str = "base", source: ActorSource
     loss.make_value_estimator(gamma=s.gamma)
     optimizer = torch.optim.Adam(loss.parameters(), lr=s.lr)
     target = SoftUpdate(loss, tau=s.tau)
-    episodes, frames = [], 0
+    reward_key = ("next", "reward") if postproc is None else ("next", "unshaped_reward")  # PTS: log r, not r + F
+    episodes, frames, running = [], 0, torch.zeros(s.n_envs)
     for batch in collector:
+        if batch.shape[-1] == 0:  # PTS: at frames_per_batch = n_envs (T = 1) the first batch is empty
+            continue  # PTS
         if "ppr" in method:  # PPR
             explore.anneal(batch)  # PPR: psi decays once per finished episode
         frames += batch.numel()
-        done = batch["next", "done"].squeeze(-1)
-        episodes += [(frames, int(n)) for n in batch["next", "step_count"].squeeze(-1)[done]]
+        done, steps = batch["next", "done"].squeeze(-1), batch["next", "step_count"].squeeze(-1)
+        for t, reward in enumerate(batch[reward_key].squeeze(-1).unbind(-1)):  # per step: the unshaped return
+            running += reward
+            episodes += [(frames, int(n), float(g)) for n, g in zip(steps[:, t][done[:, t]], running[done[:, t]])]
+            running[done[:, t]] = 0.0
         buffer.extend(batch.reshape(-1))
         if len(buffer) >= s.learning_starts:
             for _ in range(s.updates_per_batch):
@@ -148,8 +156,9 @@ def run_seed(seed: int, s: Settings, gym: bool, methods=METHODS) -> tuple[float,
     for method in methods:
         env = make_env(True, gym, seed + 1000, s)
         actor, episodes = train(env, s, seed, method, source)
-        late = [n for f, n in episodes if f > 0.75 * s.target_frames]
-        results[method] = {"train": float(np.mean([n for _, n in episodes])) if episodes else 0.0,
+        late = [n for f, n, _ in episodes if f > 0.75 * s.target_frames]
+        results[method] = {"train": float(np.mean([n for _, n, _ in episodes])) if episodes else 0.0,
+                           "return": float(np.mean([g for _, _, g in episodes])) if episodes else 0.0,
                            "last_quarter": float(np.mean(late)) if late else 0.0,
                            "eval": evaluate(make_env(True, gym, seed + 2000, s), actor, s.max_episode_steps), "episodes": len(episodes)}
     return source_eval, results
@@ -188,7 +197,9 @@ def main() -> None:
         source_eval[seed], per_seed[seed] = run_seed(seed, s, args.gym, args.methods)
         print(f"seed {seed}: source {source_eval[seed]:.0f} on Cart Pole; on Heavy: "
               + ", ".join(f"{m} {r['eval']:.0f}" for m, r in per_seed[seed].items())
-              + f" (greedy eval; {time.perf_counter() - start:.0f} s)", flush=True)
+              + " (greedy eval); training return, unshaped: "
+              + ", ".join(f"{m} {r['return']:.2f}" for m, r in per_seed[seed].items())
+              + f" ({time.perf_counter() - start:.0f} s)", flush=True)
     env_name = "gymnasium CartPole-v1 (GymEnv)" if args.gym else "pts_torchrl CartPoleEnv"
     print(f"\nCart Pole -> Heavy Cart Pole, {env_name}, {len(seeds)} seeds, episode lengths (longer is better):")
     print(f"source greedy eval on Cart Pole: {np.mean(list(source_eval.values())):.1f}")

@@ -28,3 +28,6 @@ def test_the_quick_dqn_transfer_run_prints_a_table_and_saves_settings_and_seeds(
         assert list(per_method) == methods
         for r in per_method.values():
             assert 1 <= r["eval"] <= cap and 1 <= r["train"] <= cap and r["episodes"] >= 1024 // cap
+            # the unshaped return, not r + F: -1 on a fall (pts_torchrl's Cart Pole), +1 per step (gymnasium's)
+            assert r["return"] == r["train"] if extra else -1 <= r["return"] <= 0
+    assert "training return, unshaped:" in printed

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import re
+import warnings
 from pathlib import Path
 
 import torch
@@ -23,7 +24,11 @@ def test_the_readme_python_blocks_run_and_learn():
     steps, net = namespace["log"].steps, namespace["net"]
     assert steps.shape == (8, 10) and bool((steps > 0).all())
     assert namespace["pts"].phi.weight.any() and all(p.grad is not None for p in net.parameters())
-    exec(compile(blocks[3], str(README), "exec"), namespace)  # PTS and PPR in a TorchRL pipeline
+    with warnings.catch_warnings(record=True) as caught:  # PTS and PPR in a TorchRL pipeline, warning-free
+        warnings.simplefilter("always")
+        exec(compile(blocks[3], str(README), "exec"), namespace)
+    shown = [w for w in caught if not issubclass(w.category, DeprecationWarning)]  # hidden by default: torchrl's
+    assert not shown, [f"{w.category.__name__}: {w.message}" for w in shown]  # import-time notices
     batch, ppr = namespace["batch"], namespace["ppr"]
     assert batch.batch_size == (4, 16) and batch["next", "reward"].shape == (4, 16, 1)
     assert not torch.equal(batch["next", "reward"], batch["next", "unshaped_reward"]) and float(ppr.psi) < 1.0

@@ -1,11 +1,13 @@
 """PTS (Brys et al. 2015) as a TorchRL ``Transform`` over collected trajectories: the online F, once, in order."""
 from __future__ import annotations
 
+import sys
 from typing import Callable
 
 import torch
 from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
+from torchrl.collectors import BaseCollector
 from torchrl.envs.transforms import Transform
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
@@ -43,7 +45,9 @@ class PTSTransform(Transform):
     Phi updated twice): a batch whose ``("next", "observation")`` at a step that is not done differs
     from the next step's ``"observation"`` is refused (on the CPU with a message; elsewhere by a
     device-side assert, no host sync), and so is a ``TransformedEnv`` or replay-buffer container (the env
-    transform never sees ``a'``) and ``split_trajs=True``.
+    transform never sees ``a'``), ``split_trajs=True`` and ``Collector(replay_buffer=...)`` (its buffer refuses
+    batches of changing length: extend yours in the loop, skipping the empty first batch of ``T = 1`` with
+    ``if batch.shape[-1] == 0: continue``; an empty TensorDict's ``numel()`` is 1).
 
     Example:
         >>> import torch
@@ -95,6 +99,8 @@ class PTSTransform(Transform):
         self.pending = None
 
     def _check(self, tensordict: TensorDictBase) -> None:
+        if self.pending is None:
+            self._refuse_buffered_collector()
         if tensordict.batch_dims < 1:
             raise ValueError("PTSTransform needs a batch whose last dimension is time, [*B, T]")
         keys = tensordict.keys(include_nested=True)
@@ -104,6 +110,23 @@ class PTSTransform(Transform):
         for key in self.in_keys:
             if key not in keys:
                 raise KeyError(f"PTSTransform needs {key!r} in every step of the batch; it is missing")
+
+    @staticmethod
+    def _refuse_buffered_collector() -> None:
+        """A collector that extends its own replay buffer with the postproc's batches (torchrl gives a postproc no
+        handle on its collector: the calling frames are searched, at a stream's first batch)."""
+        frame = sys._getframe(1)
+        for _ in range(12):
+            frame = frame.f_back
+            if frame is None:
+                return
+            caller = frame.f_locals.get("self")
+            if isinstance(caller, BaseCollector) and getattr(caller, "replay_buffer", None) is not None \
+                    and not getattr(caller, "_ignore_rb", False):
+                raise ValueError("PTSTransform cannot feed Collector(replay_buffer=...): its batches are one step "
+                                 "shorter at first (empty when T = 1), which the collector's buffer refuses; iterate "
+                                 "the collector and extend the buffer yourself: for batch in collector: if "
+                                 "batch.shape[-1]: buffer.extend(batch.reshape(-1))")
 
     def _check_order(self, steps: TensorDictBase, done: torch.Tensor, joined: bool) -> None:
         """Refuse rows that are not trajectories in time order: ``s'`` of a step not done is the next step's ``s``."""

@@ -110,3 +110,46 @@ def test_collector_options_that_break_trajectories_are_named(option, hint):
     with pytest.raises(ValueError, match=hint):
         for _ in collector(postproc=pts, **{option: True}):
             pass
+
+
+def test_a_plain_dqn_loop_with_one_frame_per_batch_runs_with_the_guard():
+    from tensordict.nn import TensorDictSequential
+    from torchrl.data import LazyTensorStorage, ReplayBuffer
+    from torchrl.envs import GymEnv
+    from torchrl.modules import MLP, EGreedyModule, QValueActor
+    from torchrl.objectives import DQNLoss, SoftUpdate
+
+    torch.manual_seed(0)
+    env = GymEnv("CartPole-v1", max_episode_steps=8)
+    spec = env.action_spec_unbatched
+    actor = QValueActor(MLP(in_features=4, out_features=2, num_cells=[8]), in_keys=["observation"], spec=spec)
+    policy = TensorDictSequential(actor, EGreedyModule(spec, 0.5, 0.1, 30))
+    pts = PTSTransform(NeuralTransferShaping(SOURCE, identity_mapping(2), MLP(in_features=4, out_features=2,
+                                                                              num_cells=[8]), 0.99), policy=policy)
+    collector = Collector(env, policy, frames_per_batch=1, total_frames=30, postproc=pts,
+                          auto_register_policy_transforms=False)
+    buffer = ReplayBuffer(storage=LazyTensorStorage(100), batch_size=4)
+    loss = DQNLoss(actor, action_space=spec, delay_value=True)
+    optimizer, target = torch.optim.Adam(loss.parameters(), lr=1e-2), SoftUpdate(loss, tau=0.1)
+    before, empty = [p.clone() for p in actor.parameters()], 0
+    for batch in collector:
+        if batch.shape[-1] == 0:  # the first batch (T = 1) is empty; batch.numel() would say 1
+            empty += 1
+            continue
+        buffer.extend(batch.reshape(-1))
+        optimizer.zero_grad()
+        loss(buffer.sample())["loss"].backward()
+        optimizer.step()
+        target.step()
+    collector.shutdown()
+    assert empty == 1 and len(buffer) == 29 and buffer[:]["next", "done"].any()
+    assert not all(torch.equal(p, q) for p, q in zip(actor.parameters(), before))
+
+
+def test_a_collector_that_extends_its_own_buffer_is_refused_with_what_to_do():
+    from torchrl.data import LazyTensorStorage, ReplayBuffer
+
+    pts = PTSTransform.static(SOURCE, identity_mapping(2), 0.9, policy=greedy_left)
+    with pytest.raises(ValueError, match=r"extend the buffer yourself"):
+        for _ in collector(postproc=pts, replay_buffer=ReplayBuffer(storage=LazyTensorStorage(50))):
+            pass
