@@ -101,6 +101,7 @@ def collector(**kwargs):
                      auto_register_policy_transforms=False, **kwargs)
 
 
+@pytest.mark.filterwarnings("ignore:split_trajs=True produces:UserWarning")  # torchrl's advice, beside the point
 @pytest.mark.parametrize("option, hint", [("split_trajs", "split_trajs=False"),
                                           ("reset_at_each_iter", "does not continue the held-back step")])
 def test_collector_options_that_break_trajectories_are_named(option, hint):
