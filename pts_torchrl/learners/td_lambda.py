@@ -75,7 +75,7 @@ class TDLambda(nn.Module):
         ``next_action_value`` ``[B, A]`` is ``Q(s', .)`` before this update; ``next_action`` and
         ``next_greedy`` the behaviour's ``a'`` and whether it was greedy; ``reward`` may include shaping.
         """
-        batch, n_actions = self.q.weight.shape[0], self.q.n_actions
+        batch, n_actions = self.q.applied_weight.shape[0], self.q.n_actions
         if reward.shape != (batch,) or next_action_value.shape != (batch, n_actions):
             raise ValueError(f"TDLambda.update: reward must be [B={batch}] and next_action_value [B={batch}, "
                              f"n_actions={n_actions}], got {list(reward.shape)} and {list(next_action_value.shape)}")

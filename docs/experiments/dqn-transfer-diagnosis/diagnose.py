@@ -3,7 +3,8 @@
 Per seed (the example's seeds 0-9 and settings): the source DQN, then pts and pts+ppr at Phi's default step size
 (Adam 1e-3) and at 1e-4, with every shaped batch recorded: F at terminal transitions (F = -Phi(s_T, a_T)), |F|
 elsewhere, the DQN's Q(s, a) at collection and the unshaped reward. Base is read from the committed 10-seed run
-(its code path did not change). python diagnose.py [--gym] --out DIR
+(its code path did not change). python diagnose.py [--gym] --out DIR; with a results.json in DIR it goes on
+with the seeds not there yet.
 """
 from __future__ import annotations
 
@@ -63,8 +64,14 @@ def main():
     folder = "gymnasium" if args.gym else "pts-torchrl-envs"
     base_file = Path(__file__).resolve().parents[1] / "dqn-transfer-10-seeds" / folder / "results.json"
     base = json.loads(base_file.read_text())["results"]
-    out, start = {}, time.perf_counter()
+    out, start, earlier = {}, time.perf_counter(), 0.0
+    done = args.out / "results.json"
+    if done.is_file():  # a partial run keeps its seeds: go on with the next ones
+        record = json.loads(done.read_text())
+        out, earlier = {int(seed): value for seed, value in record["per_seed"].items()}, record["seconds"]
     for seed in range(args.seeds):
+        if seed in out:
+            continue
         source_env = ex.make_env(False, args.gym, seed, s)
         source_actor, _ = ex.train(source_env, dataclasses.replace(s, target_frames=s.source_frames), seed)
         source = ex.ActorSourcePolicy(source_actor, n_actions=2)
@@ -78,7 +85,7 @@ def main():
                     "eval": ex.evaluate(ex.make_env(True, args.gym, seed + 2000, s), actor, s.max_episode_steps),
                     "train": float(np.mean([n for _, n, _ in episodes])), **summary(RECORD)}
         print(seed, {k: round(v["eval"]) for k, v in out[seed].items()}, round(time.perf_counter() - start), flush=True)
-        write(args, base, out, time.perf_counter() - start)  # after every seed: a partial run keeps its seeds
+        write(args, base, out, earlier + time.perf_counter() - start)  # after every seed: kept if interrupted
 
 
 def write(args, base, out: dict, seconds: float) -> None:
