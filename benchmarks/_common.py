@@ -23,8 +23,8 @@ from pathlib import Path
 import torch
 
 from pts_torchrl.config import load_config
-from pts_torchrl.experiments.experiment import make_run
-from pts_torchrl.experiments.runs import RunSetup, RunSpec
+from pts_torchrl.experiments.engines import make_run
+from pts_torchrl.experiments.run_setup import RunSetup, RunSpec
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIGS = ROOT / "configs"

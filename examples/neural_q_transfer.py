@@ -29,10 +29,10 @@ from pts_torchrl.config import load_config
 from pts_torchrl.learners import SemiGradientTD
 from pts_torchrl.modules import BatchedMLPQ, EpsilonGreedy, PolicyReuse, PolicyTransferShaping
 from pts_torchrl.trainers import ClassicControlTask, OnlineTrainer
-from pts_torchrl.experiments.experiment import make_run
+from pts_torchrl.experiments.engines import make_run
 from pts_torchrl.experiments.factories import make_encoder, make_env, make_mapping, make_source_policy
 from pts_torchrl.trainers.online import EpisodeLog
-from pts_torchrl.experiments.runs import RunSetup, RunSpec
+from pts_torchrl.experiments.run_setup import RunSetup, RunSpec
 
 CONFIG = "configs/cart_pole.yaml"
 GAMMA, EPSILON, LEARNING_RATE, HIDDEN = 0.99, 0.05, 1e-3, (64,)

@@ -19,7 +19,8 @@ from pts_torchrl.envs.mario.abstraction import mario_state_index
 from pts_torchrl.envs.mario.render import render_frame, save_episode
 from pts_torchrl.modules import LinearQ, epsilon_greedy
 from pts_torchrl.modules.egreedy import N_DRAWS
-from pts_torchrl.experiments.experiment import Experiment, make_run
+from pts_torchrl.experiments.experiment import Experiment
+from pts_torchrl.experiments.engines import make_run
 
 
 def learned_target_q(source_episodes: int, target_episodes: int, seed: int) -> LinearQ:

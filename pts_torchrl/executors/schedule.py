@@ -13,7 +13,7 @@ import torch
 
 from pts_torchrl.experiments.blocks import Block, BlockResult, concatenate, split
 from pts_torchrl.experiments.experiment import Experiment
-from pts_torchrl.experiments.runs import RunSpec
+from pts_torchrl.experiments.run_setup import RunSpec
 
 
 @dataclass

@@ -1,6 +1,6 @@
 """One resolved, typed description of the agent of a run: what both engines build, decided once.
 
-:func:`describe` turns a :class:`~pts_torchrl.experiments.runs.RunSetup` (the config, the phase, the
+:func:`describe` turns a :class:`~pts_torchrl.experiments.run_setup.RunSetup` (the config, the phase, the
 method) into an :class:`AgentSpec`; :class:`~pts_torchrl.experiments.runs.TorchRun` translates it into
 TensorDict modules and :class:`~pts_torchrl.experiments.fused_run.FusedRun` /
 :class:`~pts_torchrl.experiments.mario_fused_run.MarioFusedRun` into kernel arguments. Neither
@@ -10,7 +10,7 @@ initial value and the trials' env seeds are read from here.
 Example:
     >>> import torch
     >>> from pts_torchrl.config import load_config
-    >>> from pts_torchrl.experiments.runs import RunSetup, RunSpec
+    >>> from pts_torchrl.experiments.run_setup import RunSetup, RunSpec
     >>> cfg = load_config("configs/cart_pole.yaml", "quick", ["transfer.pts.static=true"])
     >>> spec, source = RunSpec("target", 25, "pts+ppr", 7, 3), torch.zeros(20, 2, 468512)
     >>> agent = describe(RunSetup(cfg.target, cfg.target_learner("pts+ppr"), spec, cfg, source))
@@ -20,14 +20,12 @@ Example:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Literal
+from typing import Literal
 
 import torch
 
 from pts_torchrl.config.schema import EnvConfig, FeaturesConfig, LearnerConfig, MappingName, PPRConfig
-
-if TYPE_CHECKING:
-    from pts_torchrl.experiments.runs import RunSetup
+from pts_torchrl.experiments.run_setup import RunSetup
 
 EpisodeEndSemantics = Literal["standard", "framework", "mario_code"]
 """The learner's ``episode_end`` resolved per domain: ``authors_code`` is the authors' RL framework on

@@ -19,7 +19,8 @@ import torch
 from pts_torchrl.config import ExperimentConfig
 from pts_torchrl.trainers.checkpoint import load_checkpoint
 from pts_torchrl.trainers.deferred_stop import DeferredStop
-from pts_torchrl.experiments.runs import RunSetup, RunSpec
+from pts_torchrl.experiments.engines import make_run
+from pts_torchrl.experiments.run_setup import RunSetup, RunSpec
 
 Progress = Callable[[str, int, int], None]
 
@@ -110,8 +111,6 @@ def drive(run, name: str, progress: Progress | None = None, save: Callable[[dict
 def run_block(cfg: ExperimentConfig, block: Block, source_weights: torch.Tensor | None,
               progress: Progress | None = None) -> BlockResult:
     """Run one block to its end, in this process."""
-    from pts_torchrl.experiments.experiment import make_run
-
     run = make_run(block_setup(cfg, block, source_weights))
     agent_steps = drive(run, block.spec.name, progress)
     steps, returns, weights = run.results()

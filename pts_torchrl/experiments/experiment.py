@@ -29,9 +29,9 @@ from pts_torchrl.experiments.blocks import Block, BlockResult, block_setup, driv
 from pts_torchrl.trainers.checkpoint import load_checkpoint, save_atomic
 from pts_torchrl.trainers.deferred_stop import DeferredStop
 from pts_torchrl.experiments.factories import make_source_policy
-from pts_torchrl.experiments.fused_run import FusedRun
+from pts_torchrl.experiments.engines import make_run
 from pts_torchrl.trainers.results_dir import MANIFEST, ResultsDirError, record_episodes, write_manifest
-from pts_torchrl.experiments.runs import RunSetup, RunSpec, TorchRun
+from pts_torchrl.experiments.run_setup import RunSetup, RunSpec
 
 
 def derived_seed(seed: int, label: str) -> int:
@@ -56,17 +56,6 @@ def plan_runs(cfg: ExperimentConfig) -> list[RunSpec]:
         for method in cfg.transfer.methods:
             plan.append(RunSpec("target", k, method, derived_seed(cfg.seed, f"target-{k}-{method}"), cfg.target.episodes))
     return plan
-
-
-def make_run(setup: RunSetup):
-    """The run of a setup on the config's backend (Mario's fused path is its own kernel)."""
-    if setup.cfg.engine.backend != "fused":
-        return TorchRun(setup)
-    if setup.task.env.name == "mario":
-        from pts_torchrl.experiments.mario_fused_run import MarioFusedRun
-
-        return MarioFusedRun(setup)
-    return FusedRun(setup)
 
 
 def versions() -> dict[str, str]:

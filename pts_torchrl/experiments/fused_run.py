@@ -13,7 +13,7 @@ from pts_torchrl.modules.mappings import kernel_mapping
 from pts_torchrl.experiments.agent_spec import AgentSpec, describe
 from pts_torchrl.trainers.draws import DrawStream
 from pts_torchrl.experiments.factories import make_env, make_mapping as make_torch_mapping
-from pts_torchrl.experiments.runs import RunSetup
+from pts_torchrl.experiments.run_setup import RunSetup
 
 NP_DTYPES = {"float32": np.float32, "float64": np.float64}
 

@@ -9,7 +9,7 @@ from pts_torchrl.modules.mappings import MarioDropEnemies
 from pts_torchrl.experiments.agent_spec import describe
 from pts_torchrl.experiments.factories import make_env, make_mapping
 from pts_torchrl.experiments.fused_run import ChunkedFusedRun, agent_options
-from pts_torchrl.experiments.runs import RunSetup
+from pts_torchrl.experiments.run_setup import RunSetup
 
 
 class MarioFusedRun(ChunkedFusedRun):

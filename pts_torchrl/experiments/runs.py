@@ -2,54 +2,17 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 import torch
 
-from pts_torchrl.config.schema import ExperimentConfig, LearnerConfig, TaskConfig
-from pts_torchrl.envs.trial_generators import ENV_STREAM, trial_seeds
 from pts_torchrl.learners.td_lambda import TDLambda
 from pts_torchrl.modules import EpsilonGreedy, LinearQ, PolicyReuse, PolicyTransferShaping, StatePotentialShaping
 from pts_torchrl.modules.shaping import cart_pole_angle_potential
 from pts_torchrl.experiments.agent_spec import describe
 from pts_torchrl.experiments.factories import DTYPES, make_encoder, make_env, make_mapping, make_source_policy, make_task
+from pts_torchrl.experiments.run_setup import RunSetup
 from pts_torchrl.trainers.online import OnlineTrainer
-
-Phase = Literal["source", "target"]
-
-
-@dataclass(frozen=True)
-class RunSpec:
-    """What one run is: its phase, the source length it transfers from, the method, its seed and length."""
-
-    phase: Phase
-    source_episodes: int
-    method: str
-    seed: int
-    episodes: int
-
-    @property
-    def name(self) -> str:
-        return f"source-{self.episodes}" if self.phase == "source" else f"target-{self.source_episodes}-{self.method}"
-
-
-@dataclass
-class RunSetup:
-    """Everything a backend needs to build a run: ``cfg.trials`` trials, ``first_trial`` onwards."""
-
-    task: TaskConfig
-    learner: LearnerConfig
-    spec: RunSpec
-    cfg: ExperimentConfig
-    source_weights: torch.Tensor | None  # [B, A_src, F_src] for transfer methods
-    first_trial: int = 0
-
-    @property
-    def env_seeds(self) -> list[int]:
-        """The environment seed of each trial (its own stream, independent of the batch)."""
-        return trial_seeds(self.spec.seed, self.first_trial, self.cfg.trials, ENV_STREAM)
 
 
 class TorchRun:

@@ -31,8 +31,8 @@ from pts_torchrl.modules import CallableSourcePolicy, LinearQ, PolicyTransferSha
 from pts_torchrl.modules.egreedy import is_greedy
 from pts_torchrl.trainers import OnlineTrainer
 from pts_torchrl.experiments.agent_spec import episode_end_semantics
-from pts_torchrl.experiments.experiment import make_run
-from pts_torchrl.experiments.runs import RunSetup, RunSpec
+from pts_torchrl.experiments.engines import make_run
+from pts_torchrl.experiments.run_setup import RunSetup, RunSpec
 
 ALPHA = BETA = 0.5
 GAMMA, LMBDA = 1.0, 0.5

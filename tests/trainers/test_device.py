@@ -16,7 +16,8 @@ from pts_torchrl.config import ConfigError, load_config
 from pts_torchrl.trainers.draws import DrawStream
 from pts_torchrl.experiments.experiment import Experiment
 from pts_torchrl.experiments.factories import make_encoder
-from pts_torchrl.experiments.runs import RunSetup, RunSpec, TorchRun
+from pts_torchrl.experiments.runs import TorchRun
+from pts_torchrl.experiments.run_setup import RunSetup, RunSpec
 
 SOURCE_ACTIONS = {"mountain_car.yaml": 3, "cart_pole.yaml": 2, "mario.yaml": 12}
 SHORT = ["source.env.max_episode_steps=40", "target.env.max_episode_steps=40"]

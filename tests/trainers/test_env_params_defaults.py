@@ -10,7 +10,8 @@ import torch
 from pts_torchrl.config import load_config
 from pts_torchrl.envs import CartPoleParams, MountainCarParams
 from pts_torchrl.experiments.fused_run import FusedRun
-from pts_torchrl.experiments.runs import RunSetup, RunSpec, TorchRun
+from pts_torchrl.experiments.runs import TorchRun
+from pts_torchrl.experiments.run_setup import RunSetup, RunSpec
 
 TINY = ["trials=2", "checkpoint_every_s=0", "engine.dtype=float64", "source.episodes=4", "transfer.source_episodes=[4]",
         "source.env.max_episode_steps=150", "source.features.n_tilings=4", "source.features.tiles_per_dim=4"]

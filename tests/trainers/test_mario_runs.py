@@ -14,11 +14,13 @@ from pts_torchrl.modules import LinearQ, PolicyReuse, PolicyTransferShaping, Tab
 from pts_torchrl.modules.mappings import mario_drop_enemies
 from pts_torchrl.modules.source_policy import GreedySourcePolicy
 from pts_torchrl.trainers.checkpoint import load_checkpoint, save_atomic
-from pts_torchrl.experiments.experiment import Experiment, make_run
+from pts_torchrl.experiments.experiment import Experiment
+from pts_torchrl.experiments.engines import make_run
 from pts_torchrl.experiments.mario_fused_run import MarioFusedRun
 from pts_torchrl.trainers.mario_task import MarioTask
 from pts_torchrl.trainers.online import OnlineTrainer
-from pts_torchrl.experiments.runs import RunSetup, RunSpec, TorchRun
+from pts_torchrl.experiments.runs import TorchRun
+from pts_torchrl.experiments.run_setup import RunSetup, RunSpec
 
 SHORT = ["source.env.level.length=40", "target.env.level.length=40"]
 

@@ -15,8 +15,8 @@ import torch
 
 from pts_torchrl.config import load_config
 from pts_torchrl.learners import LazyTraces
-from pts_torchrl.experiments.experiment import make_run
-from pts_torchrl.experiments.runs import RunSetup, RunSpec
+from pts_torchrl.experiments.engines import make_run
+from pts_torchrl.experiments.run_setup import RunSetup, RunSpec
 
 TINY = {
     "mountain_car.yaml": ["source.env.max_episode_steps=120", "target.env.max_episode_steps=90",

@@ -10,7 +10,8 @@ from pts_torchrl.modules import load_source_policy
 from pts_torchrl.trainers.checkpoint import load_checkpoint
 from pts_torchrl.experiments.experiment import Experiment, plan_runs
 from pts_torchrl.experiments.fused_run import FusedRun
-from pts_torchrl.experiments.runs import RunSetup, RunSpec, TorchRun
+from pts_torchrl.experiments.runs import TorchRun
+from pts_torchrl.experiments.run_setup import RunSetup, RunSpec
 
 
 def tiny(config: str, *overrides: str):

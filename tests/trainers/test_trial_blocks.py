@@ -11,8 +11,8 @@ from pts_torchrl.config import load_config
 from pts_torchrl.envs import MountainCar3DEnv, MountainCarEnv
 from pts_torchrl.envs.trial_generators import ENV_STREAM, LEARNER_STREAM, TrialGenerators, trial_seed, trial_seeds
 from pts_torchrl.trainers.draws import DrawStream
-from pts_torchrl.experiments.experiment import make_run
-from pts_torchrl.experiments.runs import RunSetup, RunSpec
+from pts_torchrl.experiments.engines import make_run
+from pts_torchrl.experiments.run_setup import RunSetup, RunSpec
 
 
 def test_trial_seeds_are_distinct_per_trial_and_stream_and_stable():

@@ -6,7 +6,8 @@ import torch
 
 from pts_torchrl.config import load_config
 from pts_torchrl.experiments.experiment import plan_runs
-from pts_torchrl.experiments.runs import RunSetup, TorchRun
+from pts_torchrl.experiments.runs import TorchRun
+from pts_torchrl.experiments.run_setup import RunSetup
 from pts_torchrl.modules import CallableSourcePolicy, PolicyTransferShaping, identity_mapping
 
 N_FEATURES = 10_000
