@@ -26,14 +26,8 @@ import torch
 
 from pts_torchrl.config.schema import EnvConfig, FeaturesConfig, LearnerConfig, MappingName, PPRConfig
 from pts_torchrl.experiments.run_setup import RunSetup
-
-EpisodeEndSemantics = Literal["standard", "framework", "mario_code"]
-"""The learner's ``episode_end`` resolved per domain: ``authors_code`` is the authors' RL framework on
-Cart Pole and Mountain Car and their Mario code on Mario (docs/authors_code.md)."""
-
-Shaping = Literal["none", "state", "dynamic", "static"]
-"""``state``: the static potential ``scale (pi - |theta|)`` (Cart Pole source); ``dynamic`` PTS learns Phi
-on ``-R_pi``; ``static`` PTS uses ``Phi = R_pi`` (Brys et al. 2015, Eq. 2)."""
+from pts_torchrl.facts.agent_options import EpisodeEnd as EpisodeEndSemantics
+from pts_torchrl.facts.agent_options import Shaping
 
 
 @dataclass(frozen=True)
@@ -43,9 +37,11 @@ class AgentSpec:
     Attributes:
         env, features: the task's environment and state features.
         learner: Q(lambda) / SARSA(lambda), with the method's initial-value override applied.
-        episode_end: the learner's ``episode_end`` resolved for the env (see :data:`EpisodeEndSemantics`).
-        shaping: the reward shaping (see :data:`Shaping`); ``potential_scale`` of ``state``, ``beta``
-            (Phi's step size per active feature) of ``dynamic``.
+        episode_end: the learner's ``episode_end`` resolved for the env: ``authors_code`` is the authors' RL
+            framework on Cart Pole and Mountain Car and their Mario code on Mario (docs/authors_code.md).
+        shaping: ``state``, the static potential ``scale (pi - |theta|)`` (Cart Pole source), with
+            ``potential_scale``; ``dynamic`` PTS learns Phi on ``-R_pi`` with step size ``beta`` (per active
+            feature); ``static`` PTS uses ``Phi = R_pi`` (Brys et al. 2015, Eq. 2).
         corrected_selection: act greedily on ``Q + Phi`` (``Q + R_pi`` with static PTS); PTS only.
         ppr: PPR's reuse probability and decay, ``None`` without PPR.
         mapping, source_features, source_weights ``[B, A_src, F_src]``: the source policy and the

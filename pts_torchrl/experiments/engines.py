@@ -1,4 +1,5 @@
-"""Which engine's run class a setup's config chooses: the one place ``engine.backend`` is read."""
+"""Which engine's run class a setup's config chooses: the one place ``engine.backend`` picks a run class (the config
+checks what each engine accepts, config/checks.py)."""
 from __future__ import annotations
 
 from pts_torchrl.experiments.fused_run import FusedRun

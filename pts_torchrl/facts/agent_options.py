@@ -11,11 +11,13 @@ into the kernels by its name.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, get_args
 
 Algorithm = Literal["q_lambda", "sarsa_lambda"]
 Shaping = Literal["none", "dynamic", "static", "state"]
 EpisodeEnd = Literal["standard", "framework", "mario_code"]
+"""The vocabulary both engines and the agent description share (``learners/td_lambda.py``,
+``experiments/agent_spec.py`` take these names from here)."""
 
 
 @dataclass(frozen=True)
@@ -50,10 +52,10 @@ class AgentOptions:
     cap: int | None = None
 
     def __post_init__(self) -> None:
-        if self.algorithm not in ("q_lambda", "sarsa_lambda"):
+        if self.algorithm not in get_args(Algorithm):
             raise ValueError(f"unknown algorithm {self.algorithm!r}; use 'q_lambda' or 'sarsa_lambda'")
-        if self.shaping not in ("none", "dynamic", "static", "state"):
-            raise ValueError(f"shaping must be one of ['dynamic', 'none', 'state', 'static'], got {self.shaping!r}")
+        if self.shaping not in get_args(Shaping):
+            raise ValueError(f"shaping must be one of {sorted(get_args(Shaping))}, got {self.shaping!r}")
 
     @property
     def uses_source(self) -> bool:

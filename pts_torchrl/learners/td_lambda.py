@@ -2,16 +2,13 @@
 from __future__ import annotations
 
 import math
-from typing import Literal
 
 import torch
 from torch import nn
 
-from pts_torchrl.learners.td_errors import q_learning_td_error, sarsa_td_error
+from pts_torchrl.facts.agent_options import Algorithm, EpisodeEnd
 from pts_torchrl.learners.lazy_traces import LazyTraces
-
-Algorithm = Literal["q_lambda", "sarsa_lambda"]
-EpisodeEnd = Literal["standard", "framework", "mario_code"]
+from pts_torchrl.learners.td_errors import q_learning_td_error, sarsa_td_error
 
 
 class TDLambda(nn.Module):

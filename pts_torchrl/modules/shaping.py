@@ -8,8 +8,9 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torch import nn
 
+from pts_torchrl.facts.agent_options import EpisodeEnd
 from pts_torchrl.learners.semi_gradient import SemiGradientTD
-from pts_torchrl.learners.td_lambda import EpisodeEnd, TDLambda
+from pts_torchrl.learners.td_lambda import TDLambda
 from pts_torchrl.modules.episode_start_potential import EpisodeStartPotential
 from pts_torchrl.modules.linear_q import LinearQ
 from pts_torchrl.modules.mappings import InterTaskMapping
