@@ -24,7 +24,7 @@ from pts_torchrl.kernels.fused import FusedAgent, FusedState, allocate_traces, s
 from pts_torchrl.kernels.mario_agent import MarioFusedAgent
 from pts_torchrl.kernels.mario_tick import tick_constants as mario_tick_constants
 from pts_torchrl.kernels.mario_tick import tick_kernel as mario_tick_kernel
-from pts_torchrl.kernels.module_rows import HAS_NAN, NOT_FINITE, OUT_OF_RANGE, env_rows, epsilon_greedy_rows, tile_rows
+from pts_torchrl.kernels.module_rows import env_rows, epsilon_greedy_rows, tile_rows
 from pts_torchrl.kernels.physics import env_params
 from pts_torchrl.kernels.tiles import TileParams, make_tiles, tile_offsets
 from pts_torchrl.kernels.trace_steps import DUPLICATE as TRACE_DUPLICATE
@@ -34,9 +34,9 @@ from pts_torchrl.kernels.traces import LazyTraces as TraceArrays
 from pts_torchrl.kernels.traces import materialize_kernel
 
 __all__ = [
-    "AgentOptions", "Backend", "FusedAgent", "FusedState", "HAS_NAN", "Mapping", "MarioFusedAgent", "NOT_FINITE", "OUT_OF_RANGE",
-    "TRACE_DUPLICATE", "TRACE_OUT_OF_RANGE", "TileParams", "TraceArrays", "allocate_traces", "check_backend",
-    "env_params", "env_rows", "epsilon_greedy_rows", "finish_step", "make_tiles", "mario_tick_constants",
-    "mario_tick_kernel", "materialize_kernel", "read_value", "read_values", "runs_compiled", "start_step",
-    "start_states", "tile_offsets", "tile_rows",
+    "AgentOptions", "Backend", "FusedAgent", "FusedState", "Mapping", "MarioFusedAgent", "TRACE_DUPLICATE",
+    "TRACE_OUT_OF_RANGE", "TileParams", "TraceArrays", "allocate_traces", "check_backend", "env_params", "env_rows",
+    "epsilon_greedy_rows", "finish_step", "make_tiles", "mario_tick_constants", "mario_tick_kernel",
+    "materialize_kernel", "read_value", "read_values", "runs_compiled", "start_states", "start_step", "tile_offsets",
+    "tile_rows",
 ]

@@ -29,13 +29,14 @@ import numpy as np
 
 from pts_torchrl.facts.agent_options import AgentOptions
 from pts_torchrl.facts.draw_slots import N_DRAWS
+from pts_torchrl.facts.envs import CART_POLE, EPISODE_CAP, MC2D, MC3D, N_ACTIONS, STATE_DIM
 from pts_torchrl.facts.mappings import Mapping, identity_tables
 from pts_torchrl.facts.mountain_car import MountainCarParams
 from pts_torchrl.facts.mountain_car_3d import MountainCar3DParams
 from pts_torchrl.kernels.agent import EnvParams, LearnerParams, ShapingParams, initial_action_kernel, run_chunk_kernel
 from pts_torchrl.kernels.behaviour import SourceParams
 from pts_torchrl.kernels.buffers import allocate_traces, as_draws, check_outputs, check_traces, exact_tables, expect
-from pts_torchrl.kernels.physics import CART_POLE, EPISODE_CAP, MC2D, MC3D, N_ACTIONS, STATE_DIM, env_params
+from pts_torchrl.kernels.physics import env_params
 from pts_torchrl.kernels.step import (
     EPISODE_END_STANDARD, SHAPING_DYNAMIC, SHAPING_NONE, SHAPING_STATE, SHAPING_STATIC, episode_end_id,
     shares_phi_traces,

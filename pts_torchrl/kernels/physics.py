@@ -19,7 +19,7 @@ import numba as nb
 import numpy as np
 
 from pts_torchrl.facts.cart_pole import CartPoleParams
-from pts_torchrl.facts.envs import CART_POLE, EPISODE_CAP, MC2D, MC3D, N_ACTIONS, PARAMS, STATE_DIM, TITLES  # noqa: F401
+from pts_torchrl.facts.envs import CART_POLE, MC2D, MC3D, PARAMS, TITLES
 from pts_torchrl.facts.mountain_car import MountainCarParams
 from pts_torchrl.facts.mountain_car_3d import MountainCar3DParams
 from pts_torchrl.kernels._jit import leaf

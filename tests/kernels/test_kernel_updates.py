@@ -20,9 +20,9 @@ GREEDY = [0.0, 0.0, 0.0, 0.9, 0.0, 0.0]  # u_explore = 0.9 >= epsilon: greedy a'
 EXPLORE = [0.0, 0.0, 0.0, 0.0, 0.5, 0.0]  # u_explore = 0 < epsilon: a' = floor(0.5 * 3) = 1
 
 
-def one_step(algorithm, u, cap=5000):
+def one_step(algorithm, u, cap=5000, gamma=1.0):
     agent = FusedAgent.create("mc2d", make_tiles(2, 10, [-1.2, -0.07], [0.6, 0.07]),
-                              AgentOptions(algorithm, alpha=0.1, gamma=1.0, lmbda=0.9, epsilon=0.1,
+                              AgentOptions(algorithm, alpha=0.1, gamma=gamma, lmbda=0.9, epsilon=0.1,
                                            cap=cap),
                               batch=1)
     st = agent.allocate()
@@ -36,7 +36,7 @@ def one_step(algorithm, u, cap=5000):
     draws = np.array([[[u, u]]], dtype=np.float64)  # [T=1, B=1, 2, 6]
     steps, rets = np.zeros((1, 2), np.int32), np.zeros((1, 2))
     agent.run_chunk(st, draws, 2, steps, rets)
-    return st, agent.exact_weights(st)[0], live_traces(tr, 0.9), steps, rets
+    return st, agent.exact_weights(st)[0], live_traces(tr, gamma * 0.9), steps, rets
 
 
 def live_traces(tr, gl):

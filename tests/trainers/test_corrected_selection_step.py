@@ -10,14 +10,13 @@ import pytest
 import torch
 
 from pts_torchrl.config import load_config
-from pts_torchrl.kernels import AgentOptions, FusedAgent, make_tiles
 from pts_torchrl.experiments.blocks import Block, block_setup
 from pts_torchrl.experiments.experiment import plan_runs
 from pts_torchrl.experiments.factories import make_encoder
 from pts_torchrl.experiments.runs import TorchRun
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "kernels"))
-from test_kernel_updates import GREEDY, live_traces  # noqa: E402  (the hand-computed fused set-up)
+from test_kernel_updates import GREEDY, one_step  # noqa: E402  (the hand-computed fused set-up)
 
 Q = torch.tensor([2.0, 1.0, 0.0, -1.0, -2.0])  # Q(s, .) in every state: greedy on Q is action 0
 PHI = torch.tensor([0.0, 0.0, 5.0, 0.0, 0.0])  # Q + Phi = (2, 1, 5, -1, -2): greedy on Q + Phi is action 2
@@ -65,24 +64,11 @@ def test_fused_td_target_discounts_the_next_value():
     delta = r + gamma max q' - Q(x, a) = -1 + 2.7 + 1 = 2.7, alpha delta = 0.27; the older trace is
     (gamma lambda) = 0.81 at the update and every trace decays by 0.81 after it."""
     gamma, gl = 0.9, 0.81
-    agent = FusedAgent.create("mc2d", make_tiles(2, 10, [-1.2, -0.07], [0.6, 0.07]),
-                              AgentOptions("q_lambda", alpha=0.1, gamma=gamma, lmbda=0.9, epsilon=0.1,
-                                           cap=5000),
-                              batch=1)
-    st = agent.allocate()
-    st.theta[0, :, 58] = [1.0, 0.5, -1.0]
-    st.theta[0, :, 180] = [2.0, 0.5, 0.0]
-    st.action[0] = 2
-    tr = st.traces
-    tr.clock[0] = [1, 0]
-    tr.vis_t[0, [58, 7]], tr.vis_a[0, [58, 7]] = 0, [0, 1]
-    tr.ring[0, 0, :] = [58, 7]
-    agent.run_chunk(st, np.array([[[GREEDY, GREEDY]]], dtype=np.float64), 2, np.zeros((1, 2), np.int32),
-                    np.zeros((1, 2)))
+    _, theta, live, _, _ = one_step("q_lambda", GREEDY, gamma=gamma)
     step = 0.1 * (-1.0 + gamma * 3.0 - (-1.0))
-    expected = np.zeros_like(st.theta[0])
+    expected = np.zeros_like(theta[0])
     expected[:, 58] = [1.0, 0.5, -1.0 + step]
     expected[:, 180] = [2.0, 0.5, step]
     expected[1, 7] = gl * step
-    np.testing.assert_allclose(agent.exact_weights(st)[0][0], expected, rtol=0, atol=1e-12)
-    assert live_traces(tr, gl) == pytest.approx({(58, 2): gl, (180, 2): gl, (7, 1): gl * gl})
+    np.testing.assert_allclose(theta[0], expected, rtol=0, atol=1e-12)
+    assert live == pytest.approx({(58, 2): gl, (180, 2): gl, (7, 1): gl * gl})
