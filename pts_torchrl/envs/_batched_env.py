@@ -22,6 +22,7 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from pts_torchrl.envs.trial_generators import TrialGenerators
+from pts_torchrl.envs.truncation import cap_truncation
 from pts_torchrl.kernels import Backend, check_backend, runs_compiled
 
 StartMode = Literal["fixed", "uniform"]
@@ -279,12 +280,7 @@ class BatchedClassicControlEnv(EnvBase):
         state, reward, terminated = self.physics(observation, action)
         step_count = tensordict.get("step_count") + 1
         terminated = terminated.unsqueeze(-1)
-        if self.max_episode_steps is None:
-            truncated = torch.zeros_like(terminated)
-            done = terminated
-        else:
-            done = terminated | (step_count >= self.max_episode_steps)
-            truncated = done ^ terminated  # the cap, unless the episode terminated on this very step
+        truncated, done = cap_truncation(step_count, self.max_episode_steps, terminated)
         return TensorDict._new_unsafe(
             {
                 "observation": state,

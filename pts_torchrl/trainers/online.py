@@ -7,6 +7,7 @@ from typing import Callable
 import torch
 from torch import nn
 
+from pts_torchrl.envs.truncation import cap_truncation
 from pts_torchrl.learners.td_lambda import TDLambda
 from pts_torchrl.facts.draw_slots import NEXT, RESET
 from pts_torchrl.modules.egreedy import is_greedy
@@ -111,9 +112,7 @@ class OnlineTrainer(nn.Module):
         state, features, action = self.state, self.features, self.action
         next_state, reward, terminated = task.step(state, action)
         self.episode_step += 1
-        cap = task.max_episode_steps
-        truncated = (self.episode_step >= cap) & ~terminated if cap is not None else torch.zeros_like(terminated)
-        done = terminated | truncated
+        truncated, done = cap_truncation(self.episode_step, task.max_episode_steps, terminated)
         next_features = task.features(next_state)
         next_values = self.q.values(next_features)
         draws = self.draws.next_step()
