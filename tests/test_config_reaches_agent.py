@@ -89,6 +89,6 @@ def test_a_config_value_reaches_the_agent_and_both_engines(override, method, age
     for key, expected in kernel.items():
         assert getattr(options, key) == expected, key
     if modules:
-        read = _torch(TorchRun(_setup([override], method)))
+        read = _torch(TorchRun(describe(_setup([override], method))))
         for key, expected in modules.items():
             assert read[key] == pytest.approx(expected), key

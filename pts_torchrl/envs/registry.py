@@ -25,8 +25,8 @@ ENVS: dict[str, type] = {"mountain_car_2d": MountainCarEnv, "mountain_car_3d": M
 """Every environment, by its config name (``env.name``): the paper's and those :func:`register_env` added."""
 
 FUSED_KERNELS: dict[str, str] = {"mountain_car_2d": "mc2d", "mountain_car_3d": "mc3d", "cart_pole": "cart_pole"}
-"""The classic-control fused kernel's name of each env it runs (``kernels.fused.ENV_IDS``); Mario's fused
-path is its own kernel (``kernels/mario_agent.py``)."""
+"""The classic-control fused kernel's name of each env it runs (``kernels/classic_env.py``'s ``ENV_IDS``);
+Mario's env kernel is ``kernels/mario_env.py``, run by the same loop."""
 
 MAPPING_ENVS: dict[str, tuple[str, str] | None] = {
     "mountain_car_3d_to_2d": ("mountain_car_2d", "mountain_car_3d"),

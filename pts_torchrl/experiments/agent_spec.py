@@ -1,7 +1,8 @@
 """One resolved, typed description of the agent of a run: what both engines build, decided once.
 
 :func:`describe` turns a :class:`~pts_torchrl.experiments.run_setup.RunSetup` (the config, the phase, the
-method) into an :class:`AgentSpec`; :class:`~pts_torchrl.experiments.runs.TorchRun` translates it into
+method) into an :class:`AgentSpec`, once per run (:func:`~pts_torchrl.experiments.engines.make_run`), and hands
+it to the engine's run class: :class:`~pts_torchrl.experiments.runs.TorchRun` translates it into
 TensorDict modules and :class:`~pts_torchrl.experiments.fused_run.FusedRun` /
 :class:`~pts_torchrl.experiments.mario_fused_run.MarioFusedRun` into kernel arguments. Neither
 re-decides anything: which shaping, whether selection is corrected, PPR's parameters, the learner's
@@ -46,8 +47,8 @@ class AgentSpec:
         ppr: PPR's reuse probability and decay, ``None`` without PPR.
         mapping, source_features, source_weights ``[B, A_src, F_src]``: the source policy and the
             inter-task mapping (PTS and PPR; ``None`` otherwise).
-        trials, first_trial, episodes, seed (of the learner's draws), env_seeds (one per trial), dtype,
-            device, chunk_steps: the run (trials ``first_trial ..`` of a run split into blocks).
+        trials, first_trial, episodes, seed (of the learner's draws), env_seeds (one per trial), backend, dtype,
+            device, chunk_steps: the run (trials ``first_trial ..`` of a run split into blocks) and its engine.
     """
 
     env: EnvConfig
@@ -67,6 +68,7 @@ class AgentSpec:
     episodes: int
     seed: int
     env_seeds: tuple[int, ...]
+    backend: Literal["fused", "torch"]
     dtype: Literal["float32", "float64"]
     device: str
     chunk_steps: int
@@ -103,5 +105,6 @@ def describe(setup: RunSetup) -> AgentSpec:
         corrected_selection=pts and cfg.transfer.pts.corrected_selection, ppr=cfg.transfer.ppr if ppr else None,
         mapping=cfg.transfer.mapping if transfer else None, source_features=cfg.source.features if transfer else None,
         source_weights=setup.source_weights if transfer else None, trials=cfg.trials, first_trial=setup.first_trial,
-        episodes=setup.spec.episodes, seed=setup.spec.seed, env_seeds=tuple(setup.env_seeds), dtype=cfg.engine.dtype, device=cfg.engine.device,
+        episodes=setup.spec.episodes, seed=setup.spec.seed, env_seeds=tuple(setup.env_seeds),
+        backend=cfg.engine.backend, dtype=cfg.engine.dtype, device=cfg.engine.device,
         chunk_steps=cfg.engine.chunk_steps)

@@ -1,7 +1,8 @@
-"""Which engine's run class a setup's config chooses: the one place ``engine.backend`` picks a run class (the config
+"""The one place a run's agent is described and its engine's run class chosen (``engine.backend``; the config
 checks what each engine accepts, config/checks.py)."""
 from __future__ import annotations
 
+from pts_torchrl.experiments.agent_spec import describe
 from pts_torchrl.experiments.fused_run import FusedRun
 from pts_torchrl.experiments.mario_fused_run import MarioFusedRun
 from pts_torchrl.experiments.run_setup import RunSetup
@@ -9,10 +10,11 @@ from pts_torchrl.experiments.runs import TorchRun
 
 
 def make_run(setup: RunSetup) -> TorchRun | FusedRun | MarioFusedRun:
-    """The run of a setup on the config's backend: :class:`TorchRun`, or the fused engine's :class:`FusedRun`
-    (classic control) / :class:`MarioFusedRun`."""
-    if setup.cfg.engine.backend != "fused":
-        return TorchRun(setup)
-    if setup.task.env.name == "mario":
-        return MarioFusedRun(setup)
-    return FusedRun(setup)
+    """The run of a setup: its :class:`~pts_torchrl.experiments.agent_spec.AgentSpec`, built once, translated by
+    :class:`TorchRun` or the fused engine's :class:`FusedRun` (classic control) / :class:`MarioFusedRun`."""
+    agent = describe(setup)
+    if agent.backend != "fused":
+        return TorchRun(agent)
+    if agent.env.name == "mario":
+        return MarioFusedRun(agent)
+    return FusedRun(agent)

@@ -10,10 +10,9 @@ import torch
 from pts_torchrl.envs.registry import FUSED_KERNELS
 from pts_torchrl.kernels import AgentOptions, FusedAgent, make_tiles
 from pts_torchrl.modules.mappings import kernel_mapping
-from pts_torchrl.experiments.agent_spec import AgentSpec, describe
+from pts_torchrl.experiments.agent_spec import AgentSpec
 from pts_torchrl.trainers.draws import DrawStream
 from pts_torchrl.experiments.factories import make_env, make_mapping as make_torch_mapping
-from pts_torchrl.experiments.run_setup import RunSetup
 
 NP_DTYPES = {"float32": np.float32, "float64": np.float64}
 
@@ -110,8 +109,7 @@ def agent_options(agent: AgentSpec, cap: int | None) -> AgentOptions:
 class FusedRun(ChunkedFusedRun):
     """The same run as :class:`~pts_torchrl.experiments.runs.TorchRun`, computed by the fused kernels."""
 
-    def __init__(self, setup: RunSetup) -> None:
-        agent = describe(setup)
+    def __init__(self, agent: AgentSpec) -> None:
         if agent.env.name not in FUSED_KERNELS or agent.features.kind != "tile_coding":
             raise ValueError(f"the fused engine runs tile-coded {sorted(FUSED_KERNELS)}; use engine.backend=torch "
                              f"for {agent.env.name}")

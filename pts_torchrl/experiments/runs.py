@@ -9,17 +9,16 @@ import torch
 from pts_torchrl.learners.td_lambda import TDLambda
 from pts_torchrl.modules import EpsilonGreedy, LinearQ, PolicyReuse, PolicyTransferShaping, StatePotentialShaping
 from pts_torchrl.modules.shaping import cart_pole_angle_potential
-from pts_torchrl.experiments.agent_spec import describe
+from pts_torchrl.experiments.agent_spec import AgentSpec
 from pts_torchrl.experiments.factories import DTYPES, make_encoder, make_env, make_mapping, make_source_policy, make_task
-from pts_torchrl.experiments.run_setup import RunSetup
 from pts_torchrl.trainers.online import OnlineTrainer
 
 
 class TorchRun:
-    """A run on the torch path: :class:`~pts_torchrl.trainers.OnlineTrainer` over TensorDict modules."""
+    """A run on the torch path: :class:`~pts_torchrl.trainers.OnlineTrainer` over TensorDict modules, translated
+    from the run's :class:`~pts_torchrl.experiments.agent_spec.AgentSpec`."""
 
-    def __init__(self, setup: RunSetup) -> None:
-        agent = describe(setup)
+    def __init__(self, agent: AgentSpec) -> None:
         learner_cfg, batch, dtype = agent.learner, agent.trials, DTYPES[agent.dtype]
         device = torch.device(agent.device)
         env = make_env(agent.env, batch, agent.env_seeds, dtype, device)

@@ -2,7 +2,7 @@
 
 ``experiments/fused_run.py`` builds it once from the :class:`~pts_torchrl.experiments.agent_spec.AgentSpec`
 (``agent_options``); :meth:`~pts_torchrl.kernels.FusedAgent.create` and
-:meth:`~pts_torchrl.kernels.MarioFusedAgent.create` read it field by field, so a config value can be followed
+:meth:`~pts_torchrl.kernels.FusedAgent.mario` read it field by field, so a config value can be followed
 into the kernels by its name.
 
 >>> AgentOptions("q_lambda", alpha=0.1 / 14, gamma=1.0, lmbda=0.95, epsilon=0.1).shaping

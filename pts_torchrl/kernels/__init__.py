@@ -7,8 +7,8 @@ write numpy views of the tensors' memory in place, run over a batch's rows or a 
 return status codes; custom operators would add a dispatcher call and schema per step for no device they could
 serve (numba is CPU-only), and the GPU path is torch operations anyway.
 
-- The fused engine: :class:`FusedAgent` / :class:`FusedState` (classic control), :class:`MarioFusedAgent`, both
-  built from an :class:`AgentOptions` record,
+- The fused engine: :class:`FusedAgent` / :class:`FusedState`, one loop for every env (``FusedAgent.create`` for
+  classic control, ``FusedAgent.mario`` for Mario), built from an :class:`AgentOptions` record,
   :func:`allocate_traces`, :func:`start_states`, the tile coder's :class:`TileParams` / :func:`make_tiles`.
 - The torch path's compiled rows (``backend="auto"``, :mod:`pts_torchrl.kernels.backends`): :func:`tile_rows`,
   :func:`epsilon_greedy_rows`, :func:`env_rows` with :func:`env_params`, the lazily applied traces' step
@@ -20,8 +20,9 @@ from __future__ import annotations
 from pts_torchrl.facts.agent_options import AgentOptions
 from pts_torchrl.facts.mappings import Mapping
 from pts_torchrl.kernels.backends import Backend, check_backend, runs_compiled
-from pts_torchrl.kernels.fused import FusedAgent, FusedState, allocate_traces, start_states
-from pts_torchrl.kernels.mario_agent import MarioFusedAgent
+from pts_torchrl.kernels.buffers import allocate_traces
+from pts_torchrl.kernels.classic_env import start_states
+from pts_torchrl.kernels.fused import FusedAgent, FusedState
 from pts_torchrl.kernels.mario_tick import tick_constants as mario_tick_constants
 from pts_torchrl.kernels.mario_tick import tick_kernel as mario_tick_kernel
 from pts_torchrl.kernels.module_rows import env_rows, epsilon_greedy_rows, tile_rows
@@ -34,7 +35,7 @@ from pts_torchrl.kernels.traces import LazyTraces as TraceArrays
 from pts_torchrl.kernels.traces import materialize_kernel
 
 __all__ = [
-    "AgentOptions", "Backend", "FusedAgent", "FusedState", "Mapping", "MarioFusedAgent", "TRACE_DUPLICATE",
+    "AgentOptions", "Backend", "FusedAgent", "FusedState", "Mapping", "TRACE_DUPLICATE",
     "TRACE_OUT_OF_RANGE", "TileParams", "TraceArrays", "allocate_traces", "check_backend", "env_params", "env_rows",
     "epsilon_greedy_rows", "finish_step", "make_tiles", "mario_tick_constants", "mario_tick_kernel",
     "materialize_kernel", "read_value", "read_values", "runs_compiled", "start_states", "start_step", "tile_offsets",

@@ -1,8 +1,11 @@
-"""The fused online agent loop: all B trials at once, one numba thread per trial (``prange``).
+"""The fused online agent loop, written once for every env: B trials, each advanced over its rows of a draws chunk.
 
-Each trial runs the agent-step contract of docs/architecture.md over its rows of the draws chunk:
+The loop is generic over an env kernel (:mod:`pts_torchrl.kernels.env_kernel`: classic control, Mario) and a
+source record (:mod:`pts_torchrl.kernels.sources`); numba compiles it per record type. Each trial runs the
+agent-step contract of docs/architecture.md over its rows of the draws chunk:
 
-1. ``s', r, term = env(s, a)``; ``t += 1``; ``trunc = t >= cap and not term``; ``done = term or trunc``.
+1. ``s', r, term = env(s, a)``; ``t += 1``; ``trunc = t >= cap and not term``; ``done = term or trunc``
+   (``cap``: the env kernel's).
 2. ``x' = features(s')``; ``q' = Q(x', .)`` before any update of this step.
 3. ``a' = behaviour(q', s', u[0])``; ``greedy = q'[a'] == max q'``.
 4. Shaping ``F`` (Brys et al. 2015): dynamic Phi learned by SARSA(lambda) on ``-R_pi`` with step beta,
@@ -20,8 +23,10 @@ Under the authors' ending (``LearnerParams.episode_end``, docs/authors_code.md) 
 the cap ends an episode as a failure does, step 5 ends with :func:`~pts_torchrl.kernels.step.authors_episode_end`
 and Phi's traces are never cut.
 
-The traces are applied lazily (:mod:`pts_torchrl.kernels.traces`): every read of Q or Phi adds the
-pending updates (``values(..., now)``), and ``theta``/``phi`` are exact only after ``materialize``.
+The trials are independent: :func:`run_trials` (compiled ``nogil``) advances a range of them, and
+:class:`~pts_torchrl.kernels.fused.FusedAgent` runs the ranges on threads. The traces are applied lazily
+(:mod:`pts_torchrl.kernels.traces`): every read of Q or Phi adds the pending updates (``values(..., now)``),
+and ``theta``/``phi`` are exact only after ``materialize``.
 """
 from __future__ import annotations
 
@@ -31,22 +36,16 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
+from pts_torchrl.facts.draw_slots import NEXT, RESET
+from pts_torchrl.kernels._jit import inlined_leaf, leaf
 from pts_torchrl.kernels._numba_cache import CACHE
-from pts_torchrl.kernels._jit import leaf
-from pts_torchrl.kernels.behaviour import SourceParams, behave, max_value, r_pi_all
-from pts_torchrl.kernels.physics import env_step
+from pts_torchrl.kernels.behaviour import behave, max_value, r_pi_all
+from pts_torchrl.kernels.env_kernel import features, observation, open_trial, previous_observation, reset, step
+from pts_torchrl.kernels.sources import source_scratch
 from pts_torchrl.kernels.step import (
     EPISODE_END_STANDARD, SHAPING_DYNAMIC, SHAPING_STATE, SHAPING_STATIC, shape_and_update, shares_phi_traces,
 )
-from pts_torchrl.kernels.tiles import TileParams, tile_features
-from pts_torchrl.kernels.traces import NOW, LazyTraces, trial_traces, values
-from pts_torchrl.facts.draw_slots import NEXT, RESET
-
-class EnvParams(NamedTuple):
-    env: int  # physics.MC2D | MC3D | CART_POLE
-    cap: int  # episode cap (truncation)
-    params: np.ndarray  # physics.env_params(env)
-    start: np.ndarray  # [B, d] float64 start state of every copy
+from pts_torchrl.kernels.traces import NOW, trial_traces, values
 
 
 class LearnerParams(NamedTuple):
@@ -67,23 +66,30 @@ class ShapingParams(NamedTuple):
     dim: int  # state potential dimension (Cart Pole theta: 2)
 
 
-class Scratch(NamedTuple):
-    s_src: np.ndarray
-    x_src: np.ndarray
-    q_src: np.ndarray
+class Tables(NamedTuple):
+    """What the loop learns, for B trials (``theta``/``phi`` exact with the traces' pending updates added)."""
+
+    theta: np.ndarray  # [B, A, F]
+    traces: object  # LazyTraces: Q's (and Phi's, table 1, when shared)
+    phi: np.ndarray  # [B, A, F] (dynamic PTS) or [B, 1, 1]
+    phi_traces: object  # LazyTraces: Phi's own, or a stand-in
+    psi: np.ndarray  # [B] float64, PPR reuse probability
+    initial_potential: np.ndarray  # [B] float64 (authors' ending)
 
 
-@nb.njit(cache=CACHE)
-def _scratch(src):
-    return Scratch(
-        np.empty(src.chi_dims.shape[1]),
-        np.empty(src.tiles.n_tilings, np.int64),
-        np.empty(src.weights.shape[1]),
-    )
+class Counters(NamedTuple):
+    """Per-trial progress: the action chosen for the current state, the episode's step and return, finished
+    episodes, the next row of the draws chunk."""
+
+    action: np.ndarray  # [B] int64
+    t: np.ndarray  # [B] int64
+    ret: np.ndarray  # [B] float64
+    episodes: np.ndarray  # [B] int64
+    cursor: np.ndarray  # [B] int64
 
 
 @leaf
-def _selection(q, pot, s, x, pw, tr, ptr, shaping, lp, src, w_src, sc, out):
+def _selection(q, pot, obs, x, pw, tr, ptr, shaping, lp, src, w_src, sc, out):
     """Values the greedy choice uses: ``q``, or ``q + Phi(x, .)`` when corrected (dynamic or static PTS); a
     dynamic Phi is read through its traces (``tr``'s table 1 when shared, :func:`shares_phi_traces`, else ``ptr``)."""
     if not lp.corrected_selection or shaping.mode not in (SHAPING_DYNAMIC, SHAPING_STATIC):
@@ -95,69 +101,79 @@ def _selection(q, pot, s, x, pw, tr, ptr, shaping, lp, src, w_src, sc, out):
     elif shaping.mode == SHAPING_DYNAMIC:
         values(ptr, pw, 0, x, ptr.clock[NOW], pot)
     else:
-        r_pi_all(src, w_src, s, sc.s_src, sc.x_src, sc.q_src, pot)
+        r_pi_all(src, w_src, obs, sc, pot)
     for a in range(q.shape[0]):
         out[a] = q[a] + pot[a]
 
 
 @leaf
-def _state_potential(shaping, s):
-    return shaping.scale * (math.pi - abs(s[shaping.dim]))
+def _state_potential(shaping, obs):
+    """``P(s) = scale (pi - |s_dim|)`` (the Cart Pole source's potential)."""
+    return shaping.scale * (math.pi - abs(obs[shaping.dim]))
+
+
+@inlined_leaf
+def _choose(b, env, trial, x, q, q_sel, pot, lp, shaping, src, sc, use_ppr, ps, tab, trb, ptrb, u):
+    """``a = behaviour(Q(x, .), s, u)`` for the trial's current state ``s`` with features ``x``; ``q`` keeps
+    ``Q(x, .)``."""
+    w_src = src.weights[b]
+    obs = observation(env, trial, x)
+    values(trb, tab.theta[b], 0, x, trb.clock[NOW], q)
+    _selection(q, pot, obs, x, tab.phi[b], trb, ptrb, shaping, lp, src, w_src, sc, q_sel)
+    return behave(q_sel, obs, u, lp.epsilon, use_ppr, ps, src, w_src, sc)
 
 
 @nb.njit(cache=CACHE)
-def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, action, t, ret, episodes,
-               theta, tr, phi, ptr, psi, pot0, draws, cursor, max_episodes, steps_out, returns_out):
+def _run_trial(b, env, lp, shaping, src, use_ppr, ppr_decay, ct, tab, draws, max_episodes, steps_out, returns_out):
     n_rows = draws.shape[0]
-    c = cursor[b]
-    ep = episodes[b]
+    c = ct.cursor[b]
+    ep = ct.episodes[b]
     if c >= n_rows or ep >= max_episodes:
         return
-    n_actions = theta.shape[1]
+    n_actions = tab.theta.shape[1]
     dynamic = shaping.mode == SHAPING_DYNAMIC
     static = shaping.mode == SHAPING_STATIC
     standard = lp.episode_end == EPISODE_END_STANDARD
-    s = state[b].copy()
-    s_next = np.empty_like(s)
-    x = np.empty(tiles.n_tilings, np.int64)
+    trial = open_trial(env, b)
+    x = np.empty(tab.traces.ring.shape[2], np.int64)  # the env's active features (the traces' n_active)
     x_next = np.empty_like(x)
     q_next = np.empty(n_actions)
     q_sel = np.empty(n_actions)
     pot = np.empty(n_actions)
     r_s = np.empty(n_actions)
     r_n = np.empty(n_actions)
-    sc = _scratch(src)
+    sc = source_scratch(src)
     w_src = src.weights[b]
-    w = theta[b]
-    pw = phi[b]
-    trb = trial_traces(tr, b)
-    ptrb = trial_traces(ptr, b)
-    a = action[b]
-    tb = t[b]
-    rb = ret[b]
-    ps = psi[b]
-    tile_features(tiles, s, x)
+    w = tab.theta[b]
+    pw = tab.phi[b]
+    trb = trial_traces(tab.traces, b)
+    ptrb = trial_traces(tab.phi_traces, b)
+    a = ct.action[b]
+    tb = ct.t[b]
+    rb = ct.ret[b]
+    ps = tab.psi[b]
+    features(env, trial, x)
     while c < n_rows and ep < max_episodes:
         u = draws[c, b]
-        s_next[:] = s
-        r, term = env_step(envp.env, s_next, a, envp.params)
+        r, term = step(env, trial, a)
         tb += 1
-        done = term or tb >= envp.cap
+        done = term or tb >= env.cap
         cont = 0.0 if term and standard else 1.0
-        tile_features(tiles, s_next, x_next)
-        values(trb, w, 0, x_next, trb.clock[NOW], q_next)
-        _selection(q_next, pot, s_next, x_next, pw, trb, ptrb, shaping, lp, src, w_src, sc, q_sel)
-        a_next = behave(q_sel, s_next, u[NEXT], lp.epsilon, use_ppr, ps, src, w_src, sc.s_src, sc.x_src, sc.q_src)
+        features(env, trial, x_next)
+        a_next = _choose(b, env, trial, x_next, q_next, q_sel, pot, lp, shaping, src, sc, use_ppr, ps, tab, trb,
+                         ptrb, u[NEXT])
         greedy = q_next[a_next] == max_value(q_next)
+        obs = previous_observation(env, trial, x)
+        obs_next = observation(env, trial, x_next)
         if dynamic or static:
-            r_pi_all(src, w_src, s, sc.s_src, sc.x_src, sc.q_src, r_s)
+            r_pi_all(src, w_src, obs, sc, r_s)
         if static:
-            r_pi_all(src, w_src, s_next, sc.s_src, sc.x_src, sc.q_src, r_n)
+            r_pi_all(src, w_src, obs_next, sc, r_n)
         elif shaping.mode == SHAPING_STATE:
-            r_s[:] = _state_potential(shaping, s)
-            r_n[:] = _state_potential(shaping, s_next)
+            r_s[:] = _state_potential(shaping, obs)
+            r_n[:] = _state_potential(shaping, obs_next)
         shape_and_update(w, pw, trb, ptrb, x, a, x_next, a_next, r, cont, done, tb == 1, greedy, q_next, r_s, r_n,
-                         pot0[b:b + 1], shaping.mode, shaping.beta, lp)
+                         tab.initial_potential[b:b + 1], shaping.mode, shaping.beta, lp)
         rb += r
         if done:
             steps_out[b, ep] = tb
@@ -167,66 +183,42 @@ def _run_trial(b, envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, acti
             rb = 0.0
             if use_ppr:
                 ps *= ppr_decay
-            s_next[:] = envp.start[b]
-            tile_features(tiles, s_next, x_next)
-            values(trb, w, 0, x_next, trb.clock[NOW], q_next)
-            _selection(q_next, pot, s_next, x_next, pw, trb, ptrb, shaping, lp, src, w_src, sc, q_sel)
-            a_next = behave(q_sel, s_next, u[RESET], lp.epsilon, use_ppr, ps, src, w_src, sc.s_src, sc.x_src,
-                            sc.q_src)
-        s, s_next = s_next, s
+            reset(env, trial, b)
+            features(env, trial, x_next)
+            a_next = _choose(b, env, trial, x_next, q_next, q_sel, pot, lp, shaping, src, sc, use_ppr, ps, tab, trb,
+                             ptrb, u[RESET])
         x, x_next = x_next, x
         a = a_next
         c += 1
-    state[b, :] = s
-    action[b] = a
-    t[b] = tb
-    ret[b] = rb
-    episodes[b] = ep
-    cursor[b] = c
-    psi[b] = ps
+    ct.action[b] = a
+    ct.t[b] = tb
+    ct.ret[b] = rb
+    ct.episodes[b] = ep
+    ct.cursor[b] = c
+    tab.psi[b] = ps
 
 
-@nb.njit(cache=CACHE, parallel=True)
-def run_chunk_kernel(envp, tiles, lp, shaping, src, use_ppr, ppr_decay, state, action, t, ret, episodes,
-                     theta, tr, phi, ptr, psi, pot0, draws, cursor, max_episodes, steps_out, returns_out):
-    """Advance every trial over its remaining rows of ``draws`` ``[T, B, 2, 6]`` or until ``max_episodes``.
-
-    Numba's parallel regions take no tuples holding arrays, so the tuples are unpacked here and rebuilt
-    per trial.
-    """
-    e0, e1, e2, e3 = envp
-    k0, k1, k2, k3, k4, k5 = tiles
-    s0, s1, s2, s3, s4, s5, s6 = src
-    j0, j1, j2, j3, j4, j5 = s1
-    q0, q1, q2, q3, q4, q5, q6, q7 = tr
-    p0, p1, p2, p3, p4, p5, p6, p7 = ptr
-    for b in nb.prange(state.shape[0]):
-        _run_trial(b, EnvParams(e0, e1, e2, e3), TileParams(k0, k1, k2, k3, k4, k5), lp, shaping,
-                   SourceParams(s0, TileParams(j0, j1, j2, j3, j4, j5), s2, s3, s4, s5, s6), use_ppr, ppr_decay,
-                   state, action, t, ret, episodes, theta, LazyTraces(q0, q1, q2, q3, q4, q5, q6, q7),
-                   phi, LazyTraces(p0, p1, p2, p3, p4, p5, p6, p7), psi, pot0, draws, cursor, max_episodes, steps_out, returns_out)
+@nb.njit(cache=CACHE, nogil=True)
+def run_trials(first, stop, env, lp, shaping, src, use_ppr, ppr_decay, ct, tab, draws, max_episodes, steps_out,
+               returns_out):
+    """Advance trials ``first:stop`` over their remaining rows of ``draws`` ``[T, B, 2, 6]`` or until
+    ``max_episodes``; the GIL released, so ranges of trials run on threads."""
+    for b in range(first, stop):
+        _run_trial(b, env, lp, shaping, src, use_ppr, ppr_decay, ct, tab, draws, max_episodes, steps_out,
+                   returns_out)
 
 
 @nb.njit(cache=CACHE)
-def _initial_action(b, tiles, lp, shaping, src, use_ppr, state, action, theta, tr, phi, ptr, psi, draws):
-    n_actions = theta.shape[1]
-    s = state[b].copy()
-    x = np.empty(tiles.n_tilings, np.int64)
+def initial_action_kernel(env, lp, shaping, src, use_ppr, ct, tab, draws):
+    """``action[b] = behaviour(Q(x(s_b), .), s_b, draws[b])`` for the current state of every trial."""
+    n_actions = tab.theta.shape[1]
+    x = np.empty(tab.traces.ring.shape[2], np.int64)
     q = np.empty(n_actions)
     q_sel = np.empty(n_actions)
     pot = np.empty(n_actions)
-    sc = _scratch(src)
-    tile_features(tiles, s, x)
-    trb = trial_traces(tr, b)
-    ptrb = trial_traces(ptr, b)
-    values(trb, theta[b], 0, x, trb.clock[NOW], q)
-    _selection(q, pot, s, x, phi[b], trb, ptrb, shaping, lp, src, src.weights[b], sc, q_sel)
-    action[b] = behave(q_sel, s, draws[b], lp.epsilon, use_ppr, psi[b], src, src.weights[b], sc.s_src, sc.x_src,
-                       sc.q_src)
-
-
-@nb.njit(cache=CACHE)
-def initial_action_kernel(tiles, lp, shaping, src, use_ppr, state, action, theta, tr, phi, ptr, psi, draws):
-    """``action[b] = behaviour(Q(x(s_b), .), s_b, draws[b])`` for the current state of every trial."""
-    for b in range(state.shape[0]):
-        _initial_action(b, tiles, lp, shaping, src, use_ppr, state, action, theta, tr, phi, ptr, psi, draws)
+    sc = source_scratch(src)
+    for b in range(ct.action.shape[0]):
+        trial = open_trial(env, b)
+        features(env, trial, x)
+        ct.action[b] = _choose(b, env, trial, x, q, q_sel, pot, lp, shaping, src, sc, use_ppr, tab.psi[b], tab,
+                               trial_traces(tab.traces, b), trial_traces(tab.phi_traces, b), draws[b])

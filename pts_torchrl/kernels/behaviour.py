@@ -1,4 +1,5 @@
-"""Linear values, epsilon-greedy, source policy, R_pi and PPR for one trial (numba scalars).
+"""Linear values, epsilon-greedy, R_pi and PPR for one trial (numba scalars), over any source record
+(:mod:`pts_torchrl.kernels.sources`).
 
 Draw slots: :mod:`pts_torchrl.facts.draw_slots` (``u_reuse``, ``u_chi``, ``u_rho``, ``u_explore``,
 ``u_action``, ``u_tie``).
@@ -14,36 +15,10 @@ Draw slots: :mod:`pts_torchrl.facts.draw_slots` (``u_reuse``, ``u_chi``, ``u_rho
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
-
-import numpy as np
 
 from pts_torchrl.kernels._jit import leaf
-from pts_torchrl.kernels.tiles import TileParams, tile_features
-from pts_torchrl.facts.draw_slots import N_DRAWS, U_ACTION, U_CHI, U_EXPLORE, U_REUSE, U_RHO, U_TIE  # noqa: F401
-
-
-
-class SourceParams(NamedTuple):
-    """A source policy greedy on a linear Q, with the inter-task mappings (all numba-passable)."""
-
-    weights: np.ndarray  # [B, A_src, F_src] source Q weights per trial
-    tiles: TileParams  # the source tile coder
-    chi_dims: np.ndarray  # [n_alt, d_src] int64: target-state dims of each chi_S alternative
-    chi_cum: np.ndarray  # [n_alt] float64 cumulative probabilities
-    chi_a: np.ndarray  # [A] int64: chi_A, target action -> source action
-    rho_a: np.ndarray  # [A_src, n_rho] int64: rho_A alternatives, source action -> target action
-    rho_cum: np.ndarray  # [A_src, n_rho] float64 cumulative probabilities
-
-
-@leaf
-def linear_values(w, x, out):
-    """``out[a] = sum_k w[a, x_k]``, summed in tiling order in float64."""
-    for a in range(w.shape[0]):
-        acc = 0.0
-        for k in range(x.shape[0]):
-            acc += w[a, x[k]]
-        out[a] = acc
+from pts_torchrl.kernels.sources import source_values
+from pts_torchrl.facts.draw_slots import U_ACTION, U_CHI, U_EXPLORE, U_REUSE, U_RHO, U_TIE
 
 
 @leaf
@@ -107,22 +82,14 @@ def pick_in_row(cum, row, u):
 
 
 @leaf
-def source_values(src, w_src, s, alt, s_src, x_src, q_src):
-    """``q_src = Q_src(chi_S,alt(s), .)``; ``s_src``, ``x_src`` are scratch buffers."""
-    for j in range(s_src.shape[0]):
-        s_src[j] = s[src.chi_dims[alt, j]]
-    tile_features(src.tiles, s_src, x_src)
-    linear_values(w_src, x_src, q_src)
-
-
-@leaf
-def r_pi_all(src, w_src, s, s_src, x_src, q_src, out):
-    """``out[a] = R_pi(s, a)`` for every target action ``a``."""
-    n_alt = src.chi_dims.shape[0]
+def r_pi_all(src, w_src, obs, sc, out):
+    """``out[a] = R_pi(s, a)`` for every target action ``a`` (``obs``: the env kernel's observation of ``s``)."""
+    n_alt = src.chi_cum.shape[0]
+    q_src = sc.q_src
     for a in range(out.shape[0]):
         out[a] = 0.0
     for i in range(n_alt):
-        source_values(src, w_src, s, i, s_src, x_src, q_src)
+        source_values(src, w_src, obs, i, sc)
         m = max_value(q_src)
         for a in range(out.shape[0]):
             if q_src[src.chi_a[a]] == m:
@@ -132,17 +99,17 @@ def r_pi_all(src, w_src, s, s_src, x_src, q_src, out):
 
 
 @leaf
-def ppr_action(src, w_src, s, u, s_src, x_src, q_src):
+def ppr_action(src, w_src, obs, u, sc):
     """The reused action ``rho_A(pi_src(chi_S(s)))`` from draws ``u`` (slots ``u_chi``, ``u_rho``, ``u_tie``)."""
     alt = pick_alternative(src.chi_cum, u[U_CHI])
-    source_values(src, w_src, s, alt, s_src, x_src, q_src)
-    a_src = greedy_tie(q_src, u[U_TIE])
+    source_values(src, w_src, obs, alt, sc)
+    a_src = greedy_tie(sc.q_src, u[U_TIE])
     return src.rho_a[a_src, pick_in_row(src.rho_cum, a_src, u[U_RHO])]
 
 
 @leaf
-def behave(q_sel, s, u, epsilon, use_ppr, psi, src, w_src, s_src, x_src, q_src):
+def behave(q_sel, obs, u, epsilon, use_ppr, psi, src, w_src, sc):
     """Behaviour action: PPR with probability ``psi`` (``u_reuse < psi``), else epsilon-greedy on ``q_sel``."""
     if use_ppr and u[U_REUSE] < psi:
-        return ppr_action(src, w_src, s, u, s_src, x_src, q_src)
+        return ppr_action(src, w_src, obs, u, sc)
     return epsilon_greedy(q_sel, epsilon, u[U_EXPLORE], u[U_ACTION], u[U_TIE])

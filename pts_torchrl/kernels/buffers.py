@@ -1,6 +1,6 @@
 """The arrays the fused loops take: trace allocation and the shape, dtype and layout checks.
 
-Shared by :mod:`pts_torchrl.kernels.fused` and :mod:`pts_torchrl.kernels.mario_agent`: the kernels
+Used by :mod:`pts_torchrl.kernels.fused` for every env: the kernels
 index without bounds checks, so every array is checked here before a call.
 """
 from __future__ import annotations

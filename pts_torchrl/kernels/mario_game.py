@@ -1,9 +1,9 @@
 """The Mario game as the fused loop sees it: level and state arrays, one-row views, the tick, the state index.
 
 Numba-side twins of :mod:`pts_torchrl.envs.mario`: :func:`state_index` is
-:func:`~pts_torchrl.envs.mario.abstraction.mario_state_index` of the observation and
-:func:`source_state` is :func:`~pts_torchrl.envs.mario.mario_source_state` (chi_S), both tested equal
-to the torch ones; the tick is :mod:`pts_torchrl.kernels.mario_tick`'s kernel on one copy.
+:func:`~pts_torchrl.envs.mario.abstraction.mario_state_index` of the observation, tested equal to the torch
+one; the tick is :mod:`pts_torchrl.kernels.mario_tick`'s kernel on one copy. The env kernel built on them:
+:mod:`pts_torchrl.kernels.mario_env`.
 """
 from __future__ import annotations
 
@@ -109,12 +109,6 @@ def state_index(x, y, alive, awake, facing, on_ground, may_jump, can_shoot, mode
     shoot = can_shoot[0] and mode[0] == FIRE and n_fire < max_fireballs
     flags = 8 * int(may_jump[0]) + 4 * int(on_ground[0, 0]) + 2 * int(facing[0, 0] > 0) + int(shoot)
     return N_ENEMY_CELLS * flags + enemy
-
-
-@leaf
-def source_state(index):
-    """chi_S: the enemy part of a state index set to "none"."""
-    return index - index % N_ENEMY_CELLS + NONE_CELL
 
 
 class TickScratch(NamedTuple):

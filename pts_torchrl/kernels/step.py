@@ -1,10 +1,8 @@
-"""Steps 4 and 5 of the agent-step contract (docs/architecture.md), shared by every fused loop.
+"""Steps 4 and 5 of the agent-step contract (docs/architecture.md): the fused loop's update.
 
-The classic-control loop (:mod:`pts_torchrl.kernels.agent`) and the Mario loop
-(:mod:`pts_torchrl.kernels.mario_agent`) differ in their env, features and source policy; once a
-trial's ``x, a, r, x', a'`` and the potentials are known, both call :func:`shape_and_update`. The
-traces are touched only through :mod:`pts_torchrl.kernels.traces`, so another trace structure slots
-in there.
+Once a trial's ``x, a, r, x', a'`` and the potentials are known, the loop (:mod:`pts_torchrl.kernels.agent`,
+for every env) calls :func:`shape_and_update`. The traces are touched only through
+:mod:`pts_torchrl.kernels.traces`, so another trace structure slots in there.
 """
 from __future__ import annotations
 

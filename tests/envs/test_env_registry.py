@@ -11,7 +11,7 @@ from pts_torchrl.config.schema import EnvConfig, EnvName, MappingName, MarioLeve
 from pts_torchrl.envs import MountainCar3DEnv, MountainCarEnv, MountainCarParams
 from pts_torchrl.envs.registry import ENVS, FUSED_KERNELS, MAPPING_ENVS
 from pts_torchrl.kernels import AgentOptions, FusedAgent, make_tiles
-from pts_torchrl.kernels.fused import ENV_IDS
+from pts_torchrl.kernels.classic_env import ENV_IDS
 from pts_torchrl.experiments.factories import make_env
 
 

@@ -84,7 +84,7 @@ class RefAgent:
 
     def __init__(self, agent, b, theta, phi, psi, initial_u):
         """``agent``: the ``FusedAgent`` whose configuration to mirror (trial ``b``)."""
-        self.env, self.t_, self.lp, self.sh = agent.env, agent.tiles, agent.learner, agent.shaping
+        self.env, self.t_, self.lp, self.sh = agent.env, agent.env.tiles, agent.learner, agent.shaping
         self.use_ppr, self.decay = agent.ppr_decay is not None, agent.ppr_decay
         self.src = RefSource(agent.source.weights[b], agent.source.tiles, Mapping(*agent.source[2:]))
         self.start = agent.env.start[b].copy()
@@ -140,7 +140,7 @@ class RefAgent:
         lp, sh, gamma = self.lp, self.sh, self.lp.gamma
         s, x, a = self.s, self.x, self.a
         s2 = s.copy()
-        r, term = env_step(self.env.env, s2, a, self.env.params)
+        r, term = env_step(self.env.kind, s2, a, self.env.params)
         self.t += 1
         trunc = self.t >= self.env.cap and not term
         done = term or trunc

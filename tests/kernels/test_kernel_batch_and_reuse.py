@@ -9,7 +9,8 @@ from kernel_reference import q_values, ref_features
 
 from pts_torchrl.kernels import AgentOptions, FusedAgent, make_tiles
 from pts_torchrl.modules.mappings import kernel_mapping
-from pts_torchrl.kernels.behaviour import SourceParams, r_pi_all
+from pts_torchrl.kernels.behaviour import r_pi_all
+from pts_torchrl.kernels.sources import TiledScratch, TiledSource
 from pts_torchrl.modules import mountain_car_3d_to_2d
 
 MC3D_TO_2D = kernel_mapping(mountain_car_3d_to_2d(), 2)
@@ -105,11 +106,12 @@ def test_r_pi_takes_values_0_half_1():
     seen = set()
     for trial in range(4):
         w = rng.normal(size=(1, 3, SRC_TILES.n_features)) if trial else np.zeros((1, 3, SRC_TILES.n_features))
-        src = SourceParams(w, SRC_TILES, *m)
+        src = TiledSource(w, SRC_TILES, *m)
+        sc = TiledScratch(np.empty(2), np.empty(SRC_TILES.n_tilings, np.int64), np.empty(3))
         out = np.empty(5)
         for _ in range(300):
             s = rng.uniform(MC3[0], MC3[1])
-            r_pi_all(src, w[0], s, np.empty(2), np.empty(SRC_TILES.n_tilings, np.int64), np.empty(3), out)
+            r_pi_all(src, w[0], s, sc, out)
             seen.update(out.tolist())
             # Neutral maps to Neutral under both alternatives; a 2D action and its two 3D images agree.
             qx = _source_q(w[0], s[[0, 1]])

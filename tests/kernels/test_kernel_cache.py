@@ -17,7 +17,7 @@ from pts_torchrl.kernels import _numba_cache
 from pts_torchrl.kernels._numba_cache import SOURCES, build_directory_name, remove_stale_builds, source_stamp
 from pts_torchrl.envs import MountainCarParams
 
-KERNELS = ("agent", "behaviour", "mario_agent", "mario_game", "mario_tick", "module_rows", "physics", "step", "tiles",
+KERNELS = ("agent", "behaviour", "classic_env", "mario_env", "mario_game", "mario_tick", "module_rows", "physics", "step", "tiles",
            "trace_steps", "traces")
 MODULES = [f"pts_torchrl.kernels.{name}" for name in KERNELS]
 

@@ -10,6 +10,7 @@ import pytest
 import torch
 
 from pts_torchrl.config import load_config
+from pts_torchrl.experiments.agent_spec import describe
 from pts_torchrl.experiments.blocks import Block, block_setup
 from pts_torchrl.experiments.experiment import plan_runs
 from pts_torchrl.experiments.factories import make_encoder
@@ -30,7 +31,7 @@ def _torch_step(corrected: bool) -> dict:
         f"transfer.pts.corrected_selection={str(corrected).lower()}"])
     spec = next(s for s in plan_runs(cfg) if s.phase == "target")
     n_source = make_encoder(cfg.source.features, "cpu").n_features
-    run = TorchRun(block_setup(cfg, Block(spec, 0, cfg.trials), torch.zeros(cfg.trials, 3, n_source)))
+    run = TorchRun(describe(block_setup(cfg, Block(spec, 0, cfg.trials), torch.zeros(cfg.trials, 3, n_source))))
     trainer, seen = run.trainer, {}
     n_active = trainer.q.n_active
     with torch.no_grad():

@@ -14,6 +14,7 @@ import torch
 
 from pts_torchrl.config import ConfigError, load_config
 from pts_torchrl.trainers.draws import DrawStream
+from pts_torchrl.experiments.agent_spec import describe
 from pts_torchrl.experiments.experiment import Experiment
 from pts_torchrl.experiments.factories import make_encoder
 from pts_torchrl.experiments.runs import TorchRun
@@ -56,11 +57,11 @@ def meta_default_device():
 @pytest.mark.parametrize("config, method", CASES)
 def test_a_run_under_a_meta_default_device_equals_a_plain_run(config, method, meta_default_device):
     with torch.device("cpu"):
-        reference = finish(TorchRun(setup_of(config, method)))
-    interrupted = TorchRun(setup_of(config, method))
+        reference = finish(TorchRun(describe(setup_of(config, method))))
+    interrupted = TorchRun(describe(setup_of(config, method)))
     interrupted.advance(0.0)
     state = interrupted.state_dict()
-    resumed = TorchRun(setup_of(config, method))
+    resumed = TorchRun(describe(setup_of(config, method)))
     resumed.load_state_dict(state)
     steps, returns, weights = finish(resumed)
     assert weights.device.type == "cpu" and (steps > 0).all()
@@ -93,10 +94,10 @@ def test_draws_are_the_same_on_every_device():
 @needs_cuda
 @pytest.mark.parametrize("config, method", CASES)
 def test_a_run_on_cuda_keeps_its_tensors_there_and_resumes(config, method):
-    interrupted = TorchRun(setup_of(config, method, "engine.device=cuda"))
+    interrupted = TorchRun(describe(setup_of(config, method, "engine.device=cuda")))
     assert interrupted.trainer.q.weight.device.type == "cuda"
     interrupted.advance(0.0)
-    resumed = TorchRun(setup_of(config, method, "engine.device=cuda"))
+    resumed = TorchRun(describe(setup_of(config, method, "engine.device=cuda")))
     resumed.load_state_dict(interrupted.state_dict())
     steps, returns, weights = finish(resumed)
     assert (steps > 0).all() and np.isfinite(returns).all() and torch.isfinite(weights).all()
@@ -105,7 +106,7 @@ def test_a_run_on_cuda_keeps_its_tensors_there_and_resumes(config, method):
 @needs_cuda
 def test_mountain_car_learns_on_cuda():
     cfg = load_config("configs/mountain_car.yaml", "quick", ["trials=20", "engine.backend=torch", "engine.device=cuda"])
-    run = TorchRun(RunSetup(cfg.source, cfg.source.learner, RunSpec("source", 0, "base", 0, 40), cfg, None))
+    run = TorchRun(describe(RunSetup(cfg.source, cfg.source.learner, RunSpec("source", 0, "base", 0, 40), cfg, None)))
     steps, _, _ = finish(run)
     assert steps[:, :5].mean() > 2 * steps[:, -5:].mean() and steps[:, -5:].mean() < 400
 

@@ -9,6 +9,7 @@ import torch
 
 from pts_torchrl.config import load_config
 from pts_torchrl.envs import CartPoleParams, MountainCarParams
+from pts_torchrl.experiments.agent_spec import describe
 from pts_torchrl.experiments.fused_run import FusedRun
 from pts_torchrl.experiments.runs import TorchRun
 from pts_torchrl.experiments.run_setup import RunSetup, RunSpec
@@ -28,7 +29,7 @@ def change_default(monkeypatch, params: type, **defaults) -> None:
 
 def source_steps(make, family: str) -> np.ndarray:
     cfg = load_config(f"configs/{family}", "quick", TINY)
-    run = make(RunSetup(cfg.source, cfg.source.learner, RunSpec("source", 0, "base", 3, 4), cfg, None))
+    run = make(describe(RunSetup(cfg.source, cfg.source.learner, RunSpec("source", 0, "base", 3, 4), cfg, None)))
     while not run.finished:
         run.advance(60.0)
     return run.results()[0]

@@ -14,6 +14,7 @@ from pts_torchrl.modules import LinearQ, PolicyReuse, PolicyTransferShaping, Tab
 from pts_torchrl.modules.mappings import mario_drop_enemies
 from pts_torchrl.modules.source_policy import GreedySourcePolicy
 from pts_torchrl.trainers.checkpoint import load_checkpoint, save_atomic
+from pts_torchrl.experiments.agent_spec import describe
 from pts_torchrl.experiments.experiment import Experiment
 from pts_torchrl.experiments.engines import make_run
 from pts_torchrl.experiments.mario_fused_run import MarioFusedRun
@@ -58,7 +59,7 @@ def test_mario_runs_see_enemies_and_both_paths_learn_the_same_weights():
     g = torch.Generator().manual_seed(3)
     source = torch.randn((3, 12, N_STATES), generator=g, dtype=torch.float64).round(decimals=1)
     setup = RunSetup(cfg.target, cfg.target_learner("pts+ppr"), RunSpec("target", 10, "pts+ppr", 11, 3), cfg, source)
-    plain, fused = TorchRun(setup), MarioFusedRun(setup)
+    plain, fused = TorchRun(describe(setup)), MarioFusedRun(describe(setup))
     for run in (plain, fused):
         while not run.finished:
             run.advance(10.0)

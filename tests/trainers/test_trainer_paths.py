@@ -9,6 +9,7 @@ from pts_torchrl.config import load_config
 from pts_torchrl.modules import load_source_policy
 from pts_torchrl.trainers.checkpoint import load_checkpoint
 from pts_torchrl.experiments.experiment import Experiment, plan_runs
+from pts_torchrl.experiments.agent_spec import describe
 from pts_torchrl.experiments.fused_run import FusedRun
 from pts_torchrl.experiments.runs import TorchRun
 from pts_torchrl.experiments.run_setup import RunSetup, RunSpec
@@ -71,16 +72,16 @@ def test_a_run_restored_from_its_state_finishes_like_an_uninterrupted_one(backen
     cfg = tiny("mountain_car.yaml", "engine.chunk_steps=100", f"engine.backend={backend}", "source.env.max_episode_steps=300")
     spec = RunSpec("source", 0, "base", 7, 6)
     make = FusedRun if backend == "fused" else TorchRun
-    reference = make(RunSetup(cfg.source, cfg.source.learner, spec, cfg, None))
+    reference = make(describe(RunSetup(cfg.source, cfg.source.learner, spec, cfg, None)))
     while not reference.finished:
         reference.advance(10.0)
-    interrupted = make(RunSetup(cfg.source, cfg.source.learner, spec, cfg, None))
+    interrupted = make(describe(RunSetup(cfg.source, cfg.source.learner, spec, cfg, None)))
     interrupted.advance(0.0)
     interrupted.advance(0.0)
     assert not interrupted.finished
     state = interrupted.state_dict()
     assert backend == "fused" or state["draws"]["row"] == 28
-    resumed = make(RunSetup(cfg.source, cfg.source.learner, spec, cfg, None))
+    resumed = make(describe(RunSetup(cfg.source, cfg.source.learner, spec, cfg, None)))
     resumed.load_state_dict(state)
     while not resumed.finished:
         resumed.advance(10.0)

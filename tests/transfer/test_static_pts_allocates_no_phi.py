@@ -5,6 +5,7 @@ from __future__ import annotations
 import torch
 
 from pts_torchrl.config import load_config
+from pts_torchrl.experiments.agent_spec import describe
 from pts_torchrl.experiments.experiment import plan_runs
 from pts_torchrl.experiments.runs import TorchRun
 from pts_torchrl.experiments.run_setup import RunSetup
@@ -47,6 +48,6 @@ def test_a_static_pts_run_of_the_config_allocates_no_phi():
         "target.features.tiles_per_dim=3"])
     spec = next(s for s in plan_runs(cfg) if s.phase == "target")
     source = torch.zeros(2, 3, cfg.source.features.n_tilings * 4 ** 2, dtype=torch.float64)
-    run = TorchRun(RunSetup(cfg.target, cfg.target_learner("pts"), spec, cfg, source))
+    run = TorchRun(describe(RunSetup(cfg.target, cfg.target_learner("pts"), spec, cfg, source)))
     shaping = run.trainer.shaping
     assert shaping.static and shaping.phi is None and shaping.learner is None

@@ -1,0 +1,97 @@
+"""Source policies' values for the fused loop, dispatched on the source record's type.
+
+A source is greedy on a linear Q over its own features (Brys et al. 2015): ``Q_src(chi_S,i(s), .)`` for the
+state-mapping alternative ``i``. :class:`TiledSource` tile-codes the mapped state dimensions of a classic-control
+state vector; :class:`TabularSource` looks the tabular index up in a state map (Mario: chi_S drops the enemy).
+Both carry the action maps ``chi_A`` / ``rho_A``; :mod:`pts_torchrl.kernels.behaviour` builds R_pi and PPR on
+:func:`source_values`.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from pts_torchrl.kernels._dispatch import implements, protocol
+from pts_torchrl.kernels._jit import leaf
+from pts_torchrl.kernels.tiles import TileParams, tile_features
+
+
+class TiledSource(NamedTuple):
+    """A source greedy on a tile-coded linear Q, with the inter-task mappings (all numba-passable)."""
+
+    weights: np.ndarray  # [B, A_src, F_src] source Q weights per trial
+    tiles: TileParams  # the source tile coder
+    chi_dims: np.ndarray  # [n_alt, d_src] int64: target-state dims of each chi_S alternative
+    chi_cum: np.ndarray  # [n_alt] float64 cumulative probabilities
+    chi_a: np.ndarray  # [A] int64: chi_A, target action -> source action
+    rho_a: np.ndarray  # [A_src, n_rho] int64: rho_A alternatives, source action -> target action
+    rho_cum: np.ndarray  # [A_src, n_rho] float64 cumulative probabilities
+
+
+class TabularSource(NamedTuple):
+    """A source greedy on a tabular Q, chi_S a table over the target's states (one alternative)."""
+
+    weights: np.ndarray  # [B, A_src, F_src]
+    state_map: np.ndarray  # [F] int64: chi_S, target state -> source state
+    chi_cum: np.ndarray  # [1] float64: [1.0]
+    chi_a: np.ndarray
+    rho_a: np.ndarray
+    rho_cum: np.ndarray
+
+
+class TiledScratch(NamedTuple):
+    s_src: np.ndarray  # [d_src] the mapped state
+    x_src: np.ndarray  # [n_tilings] its features
+    q_src: np.ndarray  # [A_src] its source values
+
+
+class TabularScratch(NamedTuple):
+    x_src: np.ndarray  # [1]
+    q_src: np.ndarray  # [A_src]
+
+
+@leaf
+def linear_values(w, x, out):
+    """``out[a] = sum_k w[a, x_k]``, summed in tiling order in float64."""
+    for a in range(w.shape[0]):
+        acc = 0.0
+        for k in range(x.shape[0]):
+            acc += w[a, x[k]]
+        out[a] = acc
+
+
+@protocol
+def source_scratch(src):
+    """The per-trial scratch :func:`source_values` writes (``.q_src`` holds the values)."""
+    raise NotImplementedError("a source protocol function runs only inside compiled code")
+
+
+@protocol
+def source_values(src, w_src, obs, alt, sc):
+    """``sc.q_src = Q_src(chi_S,alt(obs), .)`` with the trial's source weights ``w_src`` ``[A_src, F_src]``."""
+    raise NotImplementedError("a source protocol function runs only inside compiled code")
+
+
+@implements(source_scratch, TiledSource)
+def _tiled_scratch(src):
+    return TiledScratch(np.empty(src.chi_dims.shape[1]), np.empty(src.tiles.n_tilings, np.int64),
+                        np.empty(src.weights.shape[1]))
+
+
+@implements(source_values, TiledSource)
+def _tiled_values(src, w_src, obs, alt, sc):
+    for j in range(sc.s_src.shape[0]):
+        sc.s_src[j] = obs[src.chi_dims[alt, j]]
+    tile_features(src.tiles, sc.s_src, sc.x_src)
+    linear_values(w_src, sc.x_src, sc.q_src)
+
+
+@implements(source_scratch, TabularSource)
+def _tabular_scratch(src):
+    return TabularScratch(np.empty(1, np.int64), np.empty(src.weights.shape[1]))
+
+
+@implements(source_values, TabularSource)
+def _tabular_values(src, w_src, obs, alt, sc):
+    sc.x_src[0] = src.state_map[obs[0]]
+    linear_values(w_src, sc.x_src, sc.q_src)

@@ -1,0 +1,33 @@
+"""Ranges of independent trials run on threads: the fused loop's parallelism.
+
+The compiled loop (:func:`~pts_torchrl.kernels.agent.run_trials`) releases the GIL, so ``n`` threads each
+advance a contiguous range of the B trials (numba's thread count, ``numba.set_num_threads``, caps ``n``). A
+trial's numbers do not depend on which thread runs it or when.
+"""
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+
+import numba as nb
+import numpy as np
+
+_POOLS: dict[int, ThreadPoolExecutor] = {}
+
+
+def trial_ranges(batch: int, n_threads: int) -> list[tuple[int, int]]:
+    """``n = min(n_threads, batch)`` contiguous ranges covering ``0:batch``, sizes differing by at most one."""
+    n = max(1, min(n_threads, batch))
+    bounds = np.linspace(0, batch, n + 1).round().astype(int)
+    return [(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:])]
+
+
+def over_trials(kernel, batch: int, *args) -> None:
+    """``kernel(first, stop, *args)`` for every range of :func:`trial_ranges`, the first on this thread."""
+    ranges = trial_ranges(batch, nb.get_num_threads())
+    helpers = len(ranges) - 1
+    if helpers and helpers not in _POOLS:
+        _POOLS[helpers] = ThreadPoolExecutor(helpers, thread_name_prefix="pts-trials")
+    futures = [_POOLS[helpers].submit(kernel, lo, hi, *args) for lo, hi in ranges[1:]]
+    kernel(*ranges[0], *args)
+    for future in futures:
+        future.result()
