@@ -14,6 +14,8 @@ serve (numba is CPU-only), and the GPU path is torch operations anyway.
   :func:`epsilon_greedy_rows`, :func:`env_rows` with :func:`env_params`, the lazily applied traces' step
   functions (:func:`start_step`, :func:`finish_step`, :func:`read_values`, :func:`read_value`,
   :func:`materialize_kernel` over :class:`TraceArrays`), and Mario's tick (:func:`mario_tick_kernel`).
+- The learner's draws (``trainers/draws.py``): torch's MT19937 streams drawn by compiled code (:func:`seed_states`,
+  :func:`fill_uniform_rows`, :func:`states_from_torch_bytes`, :func:`torch_bytes_from_states`).
 """
 from __future__ import annotations
 
@@ -30,13 +32,16 @@ from pts_torchrl.kernels.tiles import TileParams, make_tiles, tile_offsets
 from pts_torchrl.kernels.trace_steps import DUPLICATE as TRACE_DUPLICATE
 from pts_torchrl.kernels.trace_steps import OUT_OF_RANGE as TRACE_OUT_OF_RANGE
 from pts_torchrl.kernels.trace_steps import finish_step, read_value, read_values, start_step
+from pts_torchrl.kernels.torch_draws import (
+    fill_uniform_rows, seed_states, states_from_torch_bytes, torch_bytes_from_states,
+)
 from pts_torchrl.kernels.traces import LazyTraces as TraceArrays
 from pts_torchrl.kernels.traces import materialize_kernel
 
 __all__ = [
     "AgentOptions", "Backend", "FusedAgent", "FusedState", "Mapping", "MarioFusedAgent", "TRACE_DUPLICATE",
     "TRACE_OUT_OF_RANGE", "TileParams", "TraceArrays", "allocate_traces", "check_backend", "env_params", "env_rows",
-    "epsilon_greedy_rows", "finish_step", "make_tiles", "mario_tick_constants", "mario_tick_kernel",
-    "materialize_kernel", "read_value", "read_values", "runs_compiled", "start_states", "start_step", "tile_offsets",
-    "tile_rows",
+    "epsilon_greedy_rows", "fill_uniform_rows", "finish_step", "make_tiles", "mario_tick_constants",
+    "mario_tick_kernel", "materialize_kernel", "read_value", "read_values", "runs_compiled", "seed_states",
+    "start_states", "start_step", "states_from_torch_bytes", "tile_offsets", "tile_rows", "torch_bytes_from_states",
 ]

@@ -82,16 +82,19 @@ def test_chunks_of_trial_generators_one_after_the_other(steps):
         assert_bits_equal(ours, chunk.reshape(len(seeds), -1).numpy())
 
 
-def test_a_draw_stream_is_the_numba_streams_initial_draws_then_its_chunks():
-    """The learner's ``DrawStream``: ``[B, 6]`` first, then chunks ``[T, B, 2, 6]`` (trial axis at 1)."""
-    stream, states = DrawStream(seed=11, batch_size=4, chunk_steps=9), td.seed_states(trial_seeds(11, 0, 4, 0))
-    ours = np.empty((4, 6), np.float64)
-    td.fill_uniform_rows(states, ours)
-    assert_bits_equal(ours, stream.initial().numpy())
+def test_the_draw_stream_gives_torchs_draws_and_generator_states():
+    """The learner's ``DrawStream`` (compiled streams) equals per-trial torch generators (``TrialGenerators``):
+    ``[B, 6]`` first, then chunks ``[T, B, 2, 6]``, and its state is their ``get_state()`` bytes, both ways."""
+    stream, torch_streams = DrawStream(seed=11, batch_size=4, chunk_steps=9), TrialGenerators(trial_seeds(11, 0, 4, 0))
+    assert_bits_equal(stream.initial().numpy(), torch_streams.rand((6,)).numpy())
     for _ in range(2):
-        ours = np.empty((4, 9 * 12), np.float64)
-        td.fill_uniform_rows(states, ours)
-        assert_bits_equal(ours, stream.next_chunk().movedim(1, 0).reshape(4, -1).numpy())
+        assert_bits_equal(stream.next_chunk().numpy(), torch_streams.rand((9, 2, 6), dim=1).numpy())
+        assert torch.equal(stream.state_dict()["generators"], torch_streams.get_state())
+    resumed = DrawStream(seed=0, batch_size=4, chunk_steps=9)
+    resumed.load_state_dict(stream.state_dict())
+    assert_bits_equal(resumed.next_chunk().numpy(), torch_streams.rand((9, 2, 6), dim=1).numpy())
+    torch_streams.set_state(resumed.state_dict()["generators"])
+    assert_bits_equal(resumed.next_chunk().numpy(), torch_streams.rand((9, 2, 6), dim=1).numpy())
 
 
 @pytest.mark.parametrize("drawn", [0, 1, 311, 312, 313, 624, 5000])
