@@ -36,3 +36,22 @@ def powers(gamma_lambda: float, length: int) -> np.ndarray:
         out[j] = value
         value = value * gamma_lambda
     return out
+
+
+def accumulating_length(gamma_lambda: float, threshold: float) -> int:
+    """``L_max``: the most updates an accumulating trace (``e <- gl e + 1`` on a visit, Sutton & Barto 2018 eq.
+    12.5) receives from its last visit on: :func:`trace_length` from the largest value one can reach, the float
+    fixed point of ``e <- gl e + 1`` (rounding is monotone, so no trace exceeds it). Per trial at most
+    ``n_active L_max`` (feature, action) traces are live.
+
+    >>> accumulating_length(0.95, 1e-3), accumulating_length(0.45, 1e-3), accumulating_length(0.0, 1e-3)
+    (194, 10, 1)
+    """
+    trace_length(gamma_lambda, threshold)  # the same refusals
+    top, previous = 1.0, 0.0
+    while top != previous:
+        top, previous = top * gamma_lambda + 1.0, top
+    length, value = 1, top * gamma_lambda
+    while value >= threshold:
+        length, value = length + 1, value * gamma_lambda
+    return length
