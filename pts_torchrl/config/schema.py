@@ -21,6 +21,8 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+from pts_torchrl.facts.agent_options import Traces
+
 Engine = Literal["fused", "torch"]
 Dtype = Literal["float32", "float64"]
 # EnvName and MappingName: the names of envs/registry.py's paper envs and MAPPING_ENVS
@@ -130,7 +132,7 @@ class FeaturesConfig:
 
 @dataclass(frozen=True, kw_only=True)
 class LearnerConfig:
-    """Q(lambda) / SARSA(lambda) with replacing traces and epsilon-greedy (SPEC 1 and 3).
+    """Q(lambda) / SARSA(lambda) with eligibility traces and epsilon-greedy (SPEC 1 and 3).
 
     Attributes:
         kind: ``q_lambda`` (Watkins) or ``sarsa_lambda``.
@@ -140,6 +142,11 @@ class LearnerConfig:
         lmbda: trace decay lambda, in [0, 1] (TorchRL's spelling; ``lambda`` is a Python keyword).
         initial_value: initial Q value (weights start at ``initial_value / n_active``).
         trace_threshold: traces below this are dropped.
+        traces: ``replacing`` (the paper's: a visit sets ``e(s, a) = 1`` and the other actions' traces at the same
+            features to 0; Singh & Sutton 1996) or ``accumulating`` (``e(s, a) <- e(s, a) + 1``, the other actions'
+            untouched; Sutton & Barto 2018 eq. 12.5); both decay by ``gamma lambda`` and are cut to 0 at an
+            episode end and after Watkins' non-greedy action. PTS's Phi (SARSA(lambda)) takes the same rule. The
+            torch engine runs both, the fused engine ``replacing`` only (a config error).
         episode_end: ``standard`` (SPEC: a terminal's value is 0, the step cap truncates and bootstraps) or
             ``authors_code``, the authors' Java code (docs/authors_code.md): every step bootstraps on
             ``s'``, the cap ends an episode as a failure does, and one more update ``delta = F_end -
@@ -156,6 +163,7 @@ class LearnerConfig:
     initial_value: float = _field(lo=-MAX_MAGNITUDE, hi=MAX_MAGNITUDE)
     trace_threshold: float = _field(1e-3, lo=0.0, hi=1.0)
     episode_end: EpisodeEnd = "standard"
+    traces: Traces = "replacing"
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -98,11 +98,14 @@ class ChunkedFusedRun:
 
 def agent_options(agent: AgentSpec, cap: int | None) -> AgentOptions:
     """The fused engines' options record of the agent description (``cap``: the trainer's episode cap, ``None``
-    for the env's own)."""
+    for the env's own). Refuses ``learner.traces: accumulating``, which the fused loops do not run yet."""
     learner = agent.learner
+    if learner.traces != "replacing":
+        raise ValueError(f"the fused engine runs replacing traces only, got learner.traces={learner.traces!r}; use "
+                         "engine.backend=torch")
     return AgentOptions(
         learner.kind, alpha=learner.alpha, gamma=learner.gamma, lmbda=learner.lmbda, epsilon=learner.epsilon,
-        trace_threshold=learner.trace_threshold, shaping=agent.shaping, beta=agent.beta,
+        trace_threshold=learner.trace_threshold, traces=learner.traces, shaping=agent.shaping, beta=agent.beta,
         potential_scale=agent.potential_scale, corrected_selection=agent.corrected_selection,
         ppr_decay=None if agent.ppr is None else agent.ppr.decay, episode_end=agent.episode_end, cap=cap)
 

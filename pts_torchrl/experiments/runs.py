@@ -30,7 +30,7 @@ class TorchRun:
         q = LinearQ(batch, task.n_actions, encoder.n_features, n_active, learner_cfg.initial_value, dtype=dtype,
                     device=device)
         learner = TDLambda(q, learner_cfg.kind, learner_cfg.alpha, learner_cfg.gamma, learner_cfg.lmbda,
-                           learner_cfg.trace_threshold, agent.episode_end)
+                           learner_cfg.trace_threshold, agent.episode_end, learner_cfg.traces)
         behaviour, shaping = EpsilonGreedy(learner_cfg.epsilon, device=device), None
         if agent.shaping == "state":
             shaping = StatePotentialShaping(cart_pole_angle_potential(agent.potential_scale), learner_cfg.gamma,
@@ -45,7 +45,7 @@ class TorchRun:
             shaping = PolicyTransferShaping(source, mapping, batch, encoder.n_features, n_active, agent.beta,
                                             learner_cfg.gamma, learner_cfg.lmbda, learner_cfg.trace_threshold,
                                             agent.shaping == "static", dtype=dtype, device=device,
-                                            episode_end=agent.episode_end)
+                                            episode_end=agent.episode_end, traces=learner_cfg.traces)
         self.trainer = OnlineTrainer(task, q, learner, behaviour, shaping, episodes=agent.episodes, seed=agent.seed,
                                      first_trial=agent.first_trial, chunk_steps=agent.chunk_steps,
                                      corrected_selection=agent.corrected_selection)

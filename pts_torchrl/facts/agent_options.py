@@ -16,8 +16,9 @@ from typing import Literal, get_args
 Algorithm = Literal["q_lambda", "sarsa_lambda"]
 Shaping = Literal["none", "dynamic", "static", "state"]
 EpisodeEnd = Literal["standard", "framework", "mario_code"]
+Traces = Literal["replacing", "accumulating"]
 """The vocabulary both engines and the agent description share (``learners/td_lambda.py``,
-``experiments/agent_spec.py`` take these names from here)."""
+``experiments/agent_spec.py``, ``config/schema.py``'s ``Traces`` take these names from here)."""
 
 
 @dataclass(frozen=True)
@@ -27,6 +28,8 @@ class AgentOptions:
     Attributes:
         algorithm: Watkins ``q_lambda`` or ``sarsa_lambda``; ``alpha`` (per active feature), ``gamma``,
             ``lmbda``, ``epsilon``, ``trace_threshold``: the learner (``learner.*`` of the config).
+        traces: ``replacing`` (Singh & Sutton 1996) or ``accumulating`` (``e <- gamma lambda e + 1``); the fused
+            engines run ``replacing`` only so far (``experiments/fused_run.py``'s ``agent_options`` refuses the other).
         shaping: ``none``, ``dynamic`` PTS (Phi learned with step size ``beta``), ``static`` PTS
             (``Phi = R_pi``) or ``state`` (``potential_scale (pi - |s[potential_dim]|)``, Cart Pole's source).
         corrected_selection: act greedily on ``Q + Phi`` (``transfer.pts.corrected_selection``).
@@ -42,6 +45,7 @@ class AgentOptions:
     lmbda: float
     epsilon: float
     trace_threshold: float = 1e-3
+    traces: Traces = "replacing"
     shaping: Shaping = "none"
     beta: float = 0.0
     potential_scale: float = 100.0
@@ -54,6 +58,8 @@ class AgentOptions:
     def __post_init__(self) -> None:
         if self.algorithm not in get_args(Algorithm):
             raise ValueError(f"unknown algorithm {self.algorithm!r}; use 'q_lambda' or 'sarsa_lambda'")
+        if self.traces not in get_args(Traces):
+            raise ValueError(f"traces must be one of {sorted(get_args(Traces))}, got {self.traces!r}")
         if self.shaping not in get_args(Shaping):
             raise ValueError(f"shaping must be one of {sorted(get_args(Shaping))}, got {self.shaping!r}")
 

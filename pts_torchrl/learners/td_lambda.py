@@ -1,4 +1,4 @@
-"""Watkins Q(lambda) and SARSA(lambda) with sparse replacing traces over a batched LinearQ."""
+"""Watkins Q(lambda) and SARSA(lambda) with sparse replacing or accumulating traces over a batched LinearQ."""
 from __future__ import annotations
 
 import math
@@ -6,7 +6,10 @@ import math
 import torch
 from torch import nn
 
-from pts_torchrl.facts.agent_options import Algorithm, EpisodeEnd
+from typing import get_args
+
+from pts_torchrl.facts.agent_options import Algorithm, EpisodeEnd, Traces
+from pts_torchrl.learners.accumulating_traces import AccumulatingTraces
 from pts_torchrl.learners.lazy_traces import LazyTraces
 from pts_torchrl.learners.td_errors import q_learning_td_error, sarsa_td_error
 
@@ -17,7 +20,8 @@ class TDLambda(nn.Module):
     One :meth:`update` per transition ``(s, a, r, s', a')`` of every trial:
 
     1. replacing traces: ``e`` of the active features of ``(s, a)`` set to 1, of the same features
-       under the other actions to 0 (Singh & Sutton 1996);
+       under the other actions to 0 (Singh & Sutton 1996); with ``traces="accumulating"`` ``e(s, a) += 1``, the
+       other actions' untouched (Sutton & Barto 2018, eq. 12.5);
     2. ``delta = r + gamma (1 - terminated) target - Q(s, a)``, ``target = max_b Q(s', b)`` for
        Watkins' Q(lambda) or ``Q(s', a')`` for SARSA(lambda), Q(s', .) read before this update;
     3. ``theta += alpha delta e``;
@@ -29,12 +33,15 @@ class TDLambda(nn.Module):
     them into ``q.applied_weight`` once every trial's last step has ended (the online trainer does at a run's end). With float64
     tables on the CPU a step is two compiled calls (``LazyTraces``' ``"kernels"`` backend, the fused engine's
     trace functions); ``learner.traces.backend = "torch"`` runs torch operations instead, with the same bits.
+    Accumulating traces are applied eagerly (:class:`~pts_torchrl.learners.accumulating_traces.AccumulatingTraces`:
+    per step O(live traces) torch operations, ``q`` not attached, its weights always exact).
 
     A truncated episode bootstraps from ``s'`` (pass ``terminated=False``, ``done=True``).
 
     ``episode_end`` other than ``standard`` is the authors' Java code (docs/authors_code.md): step 2
     bootstraps whatever ``terminated`` says, step 4 decays the traces at ``done`` too (Watkins' cut still
-    applies), and the trainer then calls :meth:`end_episodes` for the extra end update.
+    applies), and the trainer then calls :meth:`end_episodes` for the extra end update (``mario_code``'s visit of
+    ``(s_T, a_T)`` follows ``traces``: set to 1, or 1 added).
 
     Example:
         >>> import torch
@@ -49,20 +56,26 @@ class TDLambda(nn.Module):
     """
 
     def __init__(self, q: nn.Module, algorithm: Algorithm, alpha: float, gamma: float, lmbda: float,
-                 trace_threshold: float = 1e-3, episode_end: EpisodeEnd = "standard") -> None:
+                 trace_threshold: float = 1e-3, episode_end: EpisodeEnd = "standard",
+                 traces: Traces = "replacing") -> None:
         super().__init__()
         if episode_end not in ("standard", "framework", "mario_code"):
             raise ValueError(f"unknown episode_end {episode_end!r}; use 'standard', 'framework' or 'mario_code'")
         self.episode_end = episode_end
         if algorithm not in ("q_lambda", "sarsa_lambda"):
             raise ValueError(f"unknown algorithm {algorithm!r}; use 'q_lambda' or 'sarsa_lambda'")
+        if traces not in get_args(Traces):
+            raise ValueError(f"unknown traces {traces!r}; use 'replacing' or 'accumulating'")
         if not 0 < alpha < math.inf or not 0 < gamma <= 1 or not 0 <= lmbda <= 1:
             raise ValueError(f"need alpha > 0, 0 < gamma <= 1, 0 <= lambda <= 1; got {alpha}, {gamma}, {lmbda}")
         self.q, self.algorithm = q, algorithm
         self.alpha, self.gamma, self.lmbda = alpha, gamma, lmbda
-        self.traces = LazyTraces(q.applied_weight.shape[0], q.n_actions, q.n_features, q.n_active, gamma * lmbda,
-                                 trace_threshold, device=q.applied_weight.device)
-        q.attach(self.traces)
+        sizes = (q.applied_weight.shape[0], q.n_actions, q.n_features, q.n_active, gamma * lmbda, trace_threshold)
+        if traces == "accumulating":  # applied eagerly: q reads its weights as they are
+            self.traces = AccumulatingTraces(*sizes, device=q.applied_weight.device)
+        else:
+            self.traces = LazyTraces(*sizes, device=q.applied_weight.device)
+            q.attach(self.traces)
 
     def update(self, features: torch.Tensor, action: torch.Tensor, reward: torch.Tensor, next_action_value: torch.Tensor,
                next_action: torch.Tensor, next_greedy: torch.Tensor, terminated: torch.Tensor, done: torch.Tensor,

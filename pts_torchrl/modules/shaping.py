@@ -8,7 +8,7 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torch import nn
 
-from pts_torchrl.facts.agent_options import EpisodeEnd
+from pts_torchrl.facts.agent_options import EpisodeEnd, Traces
 from pts_torchrl.learners.semi_gradient import SemiGradientTD
 from pts_torchrl.learners.td_lambda import TDLambda
 from pts_torchrl.modules.episode_start_potential import EpisodeStartPotential
@@ -148,7 +148,8 @@ class TransferShaping(TensorDictModuleBase):
 
 
 class PolicyTransferShaping(TransferShaping):
-    """The paper's PTS: Phi a :class:`LinearQ` (starting at 0) learned by SARSA(lambda) with step size ``beta``;
+    """The paper's PTS: Phi a :class:`LinearQ` (starting at 0) learned by SARSA(lambda) with step size ``beta``
+    (``traces``: its trace rule, ``replacing`` or ``accumulating``, as the base learner's);
     with ``static=True`` the fixed potential ``Phi = R_pi`` (no Phi table or traces are allocated: ``phi`` and
     ``learner`` are ``None``).
 
@@ -178,14 +179,15 @@ class PolicyTransferShaping(TransferShaping):
     def __init__(self, source_policy: SourcePolicy, mapping: InterTaskMapping, batch_size: int, n_features: int,
                  n_active: int, beta: float, gamma: float, lmbda: float, trace_threshold: float = 1e-3,
                  static: bool = False, *, encoder: nn.Module | None = None, dtype: torch.dtype = torch.float32,
-                 device: torch.device | str | None = None, episode_end: EpisodeEnd = "standard") -> None:
+                 device: torch.device | str | None = None, episode_end: EpisodeEnd = "standard",
+                 traces: Traces = "replacing") -> None:
         if encoder is not None and encoder.n_features != n_features:
             raise ValueError(f"the encoder has {encoder.n_features} features, Phi was given n_features={n_features}")
         phi = learner = None  # static: Phi = R_pi, no table and no traces
         if not static:
             phi = LinearQ(batch_size, mapping.n_target_actions, n_features, n_active, 0.0, dtype=dtype, device=device)
             learner = TDLambda(phi, "sarsa_lambda", alpha=beta, gamma=gamma, lmbda=lmbda,
-                               trace_threshold=trace_threshold)
+                               trace_threshold=trace_threshold, traces=traces)
         super().__init__(source_policy, mapping, phi, learner, gamma, static,
                          phi_reads="features" if encoder is None else "encoder", encoder=encoder,
                          episode_end=episode_end, batch_size=batch_size, device=device)
