@@ -3,6 +3,8 @@ accumulating traces and, table for table, the fused engine's building block (ker
 hand; the config's key reaches Q's and Phi's learners, a bad value is a config error, the fused engine refuses it."""
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 import torch
@@ -84,6 +86,22 @@ def test_three_sarsa_updates_by_hand():
     assert (learner.traces.feature == -1).all()  # the episode end cut every trace
 
 
+@pytest.mark.parametrize(("episode_end", "expected"), [("framework", 0.546875), ("mario_code", 0.109375)])
+def test_the_authors_episode_end_by_hand(episode_end, expected):
+    # one state, alpha 0.5, gamma 1, lambda 0.5, rewards 1, Q(s', a') read as 0: w = 0.5 (e 1), then e = 1.5:
+    # w = 0.5 + 0.25 * 1.5 = 0.875; no cut at done, e decays to 0.75; delta_end = 0 - 0.875 along e = 0.75
+    # (framework: no visit) or 1.75 (mario_code's end visit adds 1; replacing would set it to 1)
+    q = LinearQ(1, n_actions=2, n_features=1, n_active=1, dtype=torch.float64)
+    learner = TDLambda(q, "sarsa_lambda", alpha=0.5, gamma=1.0, lmbda=0.5, episode_end=episode_end,
+                       traces="accumulating")
+    x, a, no = torch.tensor([[0]]), torch.tensor([0]), torch.tensor([False])
+    for done in (no, torch.tensor([True])):
+        learner.update(x, a, torch.tensor([1.0]), torch.zeros(1, 2), a, torch.tensor([True]), no, done)
+    assert q.weight[0, 0, 0].item() == 0.875 and learner.traces.trace[0, 0].item() == 0.75
+    assert learner.end_episodes(x, a, torch.zeros(1, dtype=torch.float64), torch.tensor([True])).item() == -0.875
+    assert q.weight[0, 0, 0].item() == expected and (learner.traces.feature == -1).all()
+
+
 def test_the_threshold_drops_each_trace_on_its_own_value():
     # gl 0.5, threshold 0.3, visits {0, 2} then {0, 1} under action 0: e(0) 1.5, e(1) 1, e(2) 0.5, decayed to
     # .75, .5 and .25 (dropped); one more decay keeps e(0) = .375 and drops e(1) = .25, visited one step later
@@ -114,6 +132,20 @@ def test_the_config_key_reaches_q_and_phi_and_replacing_stays_the_default():
     assert isinstance(trainer.shaping.learner.traces, AccumulatingTraces)  # PTS's Phi takes the learner's rule
     trainer.run()
     assert (trainer.steps > 0).all() and torch.isfinite(trainer.q.weight).all()
+    authors = TorchRun(_setup([*TORCH, "target.learner.episode_end=authors_code"], "pts")).trainer
+    authors.run()  # the framework's ending with accumulating traces for Q and Phi
+    assert (authors.steps > 0).all() and torch.isfinite(authors.shaping.phi.weight).all()
+
+
+def test_a_run_resumes_exactly_from_its_state():
+    whole, first = TorchRun(_setup(TORCH, "pts")), TorchRun(_setup(TORCH, "pts"))
+    first.advance(0.0)  # 64 steps
+    resumed = TorchRun(_setup(TORCH, "pts"))
+    resumed.load_state_dict(copy.deepcopy(first.state_dict()))
+    for run in (whole, resumed):
+        run.trainer.run()
+    for a, b in zip(whole.results(), resumed.results()):
+        assert np.array_equal(np.asarray(a), np.asarray(b))
 
 
 def test_a_bad_value_is_a_config_error_and_the_fused_engine_refuses_accumulating():
