@@ -12,15 +12,11 @@ from pts_torchrl.kernels.accumulating_traces import (
     LIVE, NOW, allocate_accumulating_traces, append, begin, end, materialize_kernel, trial_traces, value, values, visit,
 )
 
-F, A = 60, 3
-SETTINGS = [(0.95, 1e-3), (0.45, 1e-3), (0.9, 1e-6), (0.0, 1e-3)]
+from test_kernel_traces import SETTINGS, A, F, Dense  # the replacing traces' oracle and settings
 
 
-class DenseAccumulating:
+class DenseAccumulating(Dense):
     """Dense accumulating traces ``e[A, F]`` over K tables (Sutton & Barto 2018, eq. 12.5 for binary features)."""
-
-    def __init__(self, ws, gl, thr):
-        self.w, self.e, self.gl, self.thr = np.array(ws, dtype=np.float64), np.zeros((A, F)), gl, thr
 
     def visit(self, x, a):
         self.e[a, x] += 1.0
@@ -29,15 +25,6 @@ class DenseAccumulating:
         """``Q_k(x, .)``; with the step's coefficients ``cs``, as after its update."""
         w = self.w[k] if cs is None else self.w[k] + cs[k] * self.e
         return w[:, x].sum(1)
-
-    def step(self, cs, cut):
-        for k, c in enumerate(cs):
-            self.w[k] += c * self.e
-        if cut:
-            self.e[:] = 0.0
-        else:
-            self.e *= self.gl
-            self.e[self.e < self.thr] = 0.0
 
 
 def live_traces(tr) -> np.ndarray:
