@@ -45,9 +45,6 @@ def validate_fused(ctx: Any, cfg: ExperimentConfig) -> None:
         if task.env.start != "fixed":
             raise ctx.error(f"{key}.env.start", f"{task.env.start!r} needs engine.backend: torch (the fused "
                                                 "backend runs fixed starts)")
-        if task.learner.traces != "replacing":
-            raise ctx.error(f"{key}.learner.traces", f"{task.learner.traces!r} needs engine.backend: torch (the fused "
-                                                     "backend runs replacing traces only, for now)")
     transfers = set(cfg.transfer.methods) - {"base"}
     if cfg.target.env.name == "mario" and transfers and cfg.transfer.mapping != "mario_drop_enemies":
         raise ctx.error("transfer.mapping", f"{cfg.transfer.mapping!r} on Mario needs engine.backend: torch (the "

@@ -97,11 +97,8 @@ class ChunkedFusedRun:
 
 def agent_options(agent: AgentSpec, cap: int | None) -> AgentOptions:
     """The fused engines' options record of the agent description (``cap``: the trainer's episode cap, ``None``
-    for the env's own). Refuses ``learner.traces: accumulating``, which the fused loops do not run yet."""
+    for the env's own)."""
     learner = agent.learner
-    if learner.traces != "replacing":
-        raise ValueError(f"the fused engine runs replacing traces only, got learner.traces={learner.traces!r}; use "
-                         "engine.backend=torch")
     return AgentOptions(
         learner.kind, alpha=learner.alpha, gamma=learner.gamma, lmbda=learner.lmbda, epsilon=learner.epsilon,
         trace_threshold=learner.trace_threshold, traces=learner.traces, shaping=agent.shaping, beta=agent.beta,

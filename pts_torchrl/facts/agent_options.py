@@ -28,8 +28,8 @@ class AgentOptions:
     Attributes:
         algorithm: Watkins ``q_lambda`` or ``sarsa_lambda``; ``alpha`` (per active feature), ``gamma``,
             ``lmbda``, ``epsilon``, ``trace_threshold``: the learner (``learner.*`` of the config).
-        traces: ``replacing`` (Singh & Sutton 1996) or ``accumulating`` (``e <- gamma lambda e + 1``); the fused
-            engines run ``replacing`` only so far (``experiments/fused_run.py``'s ``agent_options`` refuses the other).
+        traces: ``replacing`` (Singh & Sutton 1996: lazily applied) or ``accumulating`` (``e <- gamma lambda e + 1``,
+            applied eagerly); :class:`~pts_torchrl.kernels.FusedAgent` allocates that structure.
         shaping: ``none``, ``dynamic`` PTS (Phi learned with step size ``beta``), ``static`` PTS
             (``Phi = R_pi``) or ``state`` (``potential_scale (pi - |s[potential_dim]|)``, Cart Pole's source).
         corrected_selection: act greedily on ``Q + Phi`` (``transfer.pts.corrected_selection``).

@@ -11,17 +11,32 @@ from __future__ import annotations
 import inspect
 
 from numba import types
+from numba.core.dispatcher import Dispatcher
 from numba.extending import overload
 
 _IMPLEMENTATIONS: dict = {}
 
 
 def implements(stub, record_class):
-    """Register the decorated plain function as ``stub``'s implementation for records of ``record_class``."""
+    """Register the decorated function as ``stub``'s implementation for records of ``record_class``: a plain
+    function (compiled inline), or a compiled one (called as it is, through a forwarder of ``stub``'s parameters)."""
     def register(fn):
-        _IMPLEMENTATIONS[stub, record_class] = fn
+        if isinstance(fn, Dispatcher):  # one compiled to be inlined anyway is inlined as its plain function
+            inlined = fn.targetoptions.get("inline") == "always"
+            _IMPLEMENTATIONS[stub, record_class] = fn.py_func if inlined else _forwarder(stub, fn)
+        else:
+            _IMPLEMENTATIONS[stub, record_class] = fn
         return fn
     return register
+
+
+def _forwarder(stub, dispatcher):
+    """``def forward(<stub's parameters>): return dispatcher(<them>)``: numba compiles a plain function of the
+    stub's signature, and a compiled callee keeps its own options (inlining, NRT)."""
+    params = ", ".join(inspect.signature(stub).parameters)
+    namespace = {"dispatcher": dispatcher}
+    exec(f"def forward({params}):\n    return dispatcher({params})\n", namespace)  # noqa: S102 (our own names)
+    return namespace["forward"]
 
 
 def protocol(stub):

@@ -56,6 +56,24 @@ def allocate_accumulating_traces(batch: int, n_features: int, n_active: int, gam
         np.full((batch, n_features), -1, np.int32), np.array([gamma_lambda, threshold]))
 
 
+def check_accumulating_traces(name: str, tr: AccumulatingTraces, batch: int, n_features: int, n_active: int,
+                              gamma_lambda: float, threshold: float, n_tables: int) -> None:
+    """``tr`` has :func:`allocate_accumulating_traces`' layout for this configuration and its counts in range."""
+    capacity = n_active * accumulating_length(gamma_lambda, threshold)
+    layout = (((batch, 2), np.int64), ((batch, n_tables), np.float64), ((batch, capacity), np.int32),
+              ((batch, capacity), np.int8), ((batch, capacity), np.float64), ((batch, capacity), np.int32),
+              ((batch, n_features), np.int32), ((2,), np.float64))
+    for field, arr, (shape, dtype) in zip(tr._fields, tr, layout):
+        if arr.shape != shape or arr.dtype != dtype or not arr.flags.c_contiguous:
+            raise ValueError(f"{name}.{field} must be C-contiguous {np.dtype(dtype)} {shape}, got {arr.dtype} "
+                             f"{arr.shape}")
+    if tr.decay[0] != gamma_lambda or tr.decay[1] != threshold:
+        raise ValueError(f"{name}.decay must be (gamma lambda, threshold) of this learner")
+    live = tr.clock[:, LIVE]
+    if (tr.clock[:, NOW] < 0).any() or (live < 0).any() or (live > capacity).any():
+        raise ValueError(f"{name}.clock must hold a step >= 0 and a live count in [0, {capacity}]")
+
+
 @nb.njit(cache=CACHE)
 def trial_traces(tr, b):
     """Trial ``b``'s views of the traces of B trials."""

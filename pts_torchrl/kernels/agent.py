@@ -40,12 +40,12 @@ from pts_torchrl.facts.draw_slots import NEXT, RESET
 from pts_torchrl.kernels._jit import inlined_leaf, leaf
 from pts_torchrl.kernels._numba_cache import CACHE
 from pts_torchrl.kernels.behaviour import behave, max_value, r_pi_all
-from pts_torchrl.kernels.env_kernel import features, observation, open_trial, previous_observation, reset, step
+from pts_torchrl.kernels.env_kernel import features, n_active, observation, open_trial, previous_observation, reset, step
 from pts_torchrl.kernels.sources import source_scratch
 from pts_torchrl.kernels.step import (
     EPISODE_END_STANDARD, SHAPING_DYNAMIC, SHAPING_STATE, SHAPING_STATIC, shape_and_update, shares_phi_traces,
 )
-from pts_torchrl.kernels.traces import NOW, trial_traces, values
+from pts_torchrl.kernels.trace_kinds import NOW, trial_traces, values
 
 
 class LearnerParams(NamedTuple):
@@ -70,9 +70,9 @@ class Tables(NamedTuple):
     """What the loop learns, for B trials (``theta``/``phi`` exact with the traces' pending updates added)."""
 
     theta: np.ndarray  # [B, A, F]
-    traces: object  # LazyTraces: Q's (and Phi's, table 1, when shared)
+    traces: object  # LazyTraces | AccumulatingTraces: Q's (and Phi's, table 1, when shared)
     phi: np.ndarray  # [B, A, F] (dynamic PTS) or [B, 1, 1]
-    phi_traces: object  # LazyTraces: Phi's own, or a stand-in
+    phi_traces: object  # the same kind: Phi's own, or a stand-in
     psi: np.ndarray  # [B] float64, PPR reuse probability
     initial_potential: np.ndarray  # [B] float64 (authors' ending)
 
@@ -135,7 +135,7 @@ def _run_trial(b, env, lp, shaping, src, use_ppr, ppr_decay, ct, tab, draws, max
     static = shaping.mode == SHAPING_STATIC
     standard = lp.episode_end == EPISODE_END_STANDARD
     trial = open_trial(env, b)
-    x = np.empty(tab.traces.ring.shape[2], np.int64)  # the env's active features (the traces' n_active)
+    x = np.empty(n_active(env), np.int64)
     x_next = np.empty_like(x)
     q_next = np.empty(n_actions)
     q_sel = np.empty(n_actions)
@@ -212,7 +212,7 @@ def run_trials(first, stop, env, lp, shaping, src, use_ppr, ppr_decay, ct, tab, 
 def initial_action_kernel(env, lp, shaping, src, use_ppr, ct, tab, draws):
     """``action[b] = behaviour(Q(x(s_b), .), s_b, draws[b])`` for the current state of every trial."""
     n_actions = tab.theta.shape[1]
-    x = np.empty(tab.traces.ring.shape[2], np.int64)
+    x = np.empty(n_active(env), np.int64)
     q = np.empty(n_actions)
     q_sel = np.empty(n_actions)
     pot = np.empty(n_actions)

@@ -47,6 +47,11 @@ def _open_trial(env, b):
     return ClassicTrial(env.state[b], np.empty(env.state.shape[1]))
 
 
+@implements(env_kernel.n_active, ClassicEnv)
+def _n_active(env):
+    return env.tiles.n_tilings
+
+
 @implements(env_kernel.features, ClassicEnv)
 def _features(env, trial, x):
     tile_features(env.tiles, trial.state, x)

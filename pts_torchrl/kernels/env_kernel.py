@@ -20,6 +20,12 @@ def open_trial(env, b):
 
 
 @protocol
+def n_active(env):
+    """The number of active features of a state (a tile coder's tilings; 1 for a tabular index)."""
+    raise NotImplementedError("an env kernel protocol function runs only inside compiled code")
+
+
+@protocol
 def features(env, trial, x):
     """Write the active features of the trial's current state into ``x`` ``[n_active]`` int64."""
     raise NotImplementedError("an env kernel protocol function runs only inside compiled code")

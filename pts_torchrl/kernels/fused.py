@@ -28,9 +28,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pts_torchrl.facts.agent_options import AgentOptions
+from pts_torchrl.facts.agent_options import AgentOptions, Traces
 from pts_torchrl.facts.draw_slots import N_DRAWS
 from pts_torchrl.facts.mappings import Mapping
+from pts_torchrl.kernels.accumulating_traces import (
+    AccumulatingTraces, allocate_accumulating_traces, check_accumulating_traces,
+)
 from pts_torchrl.kernels.agent import Counters, LearnerParams, ShapingParams, Tables, initial_action_kernel, run_trials
 from pts_torchrl.kernels.buffers import allocate_traces, as_draws, check_outputs, check_traces, exact_tables, expect
 from pts_torchrl.kernels.classic_env import ClassicControl, EnvName, tiled_source
@@ -62,9 +65,9 @@ class FusedState:
     episodes: np.ndarray  # [B] int64, finished episodes
     cursor: np.ndarray  # [B] int64, next row of the draws chunk
     theta: np.ndarray  # [B, A, F] float32 | float64
-    traces: LazyTraces  # Q's (and with SARSA(lambda) + dynamic PTS also Phi's, table 1)
+    traces: LazyTraces | AccumulatingTraces  # Q's (and with SARSA(lambda) + dynamic PTS also Phi's, table 1)
     phi: np.ndarray  # [B, A, F] (dynamic PTS) or [B, 1, 1]
-    phi_traces: LazyTraces  # Phi's own (dynamic PTS with Q(lambda)) or a [B, 1]-feature stand-in
+    phi_traces: LazyTraces | AccumulatingTraces  # Phi's own (dynamic PTS with Q(lambda)) or a [B, 1]-feature stand-in
     psi: np.ndarray  # [B] float64, PPR reuse probability
     initial_potential: np.ndarray  # [B] float64, the potential of the episode's first step (authors' ending)
 
@@ -84,6 +87,7 @@ class FusedAgent:
     shaping: ShapingParams
     source: TiledSource | TabularSource
     ppr_decay: float | None
+    traces: Traces = "replacing"  # the structure: lazily applied replacing traces, or accumulating ones (eager)
 
     @property
     def batch(self) -> int:
@@ -130,7 +134,7 @@ class FusedAgent:
                                 episode_end_id(o.episode_end))
         shaping = ShapingParams(_SHAPING_IDS[o.shaping], float(o.beta), float(o.potential_scale),
                                 int(o.potential_dim))
-        return cls(env, learner, shaping, source, None if o.ppr_decay is None else float(o.ppr_decay))
+        return cls(env, learner, shaping, source, None if o.ppr_decay is None else float(o.ppr_decay), o.traces)
 
     @classmethod
     def create(cls, env: EnvName, tiles: TileParams, options: AgentOptions, *, batch: int, params=None,
@@ -193,9 +197,9 @@ class FusedAgent:
             episodes=np.zeros(b, np.int64),
             cursor=np.zeros(b, np.int64),
             theta=np.full((b, a, f), initial_value / self.env.n_active, dtype=dtype),
-            traces=allocate_traces(*q_layout),
+            traces=self._allocate_traces(*q_layout),
             phi=np.zeros((b, a, f) if dynamic else (b, 1, 1), dtype=dtype),
-            phi_traces=allocate_traces(*phi_layout),
+            phi_traces=self._allocate_traces(*phi_layout),
             psi=np.full(b, psi0),
             initial_potential=np.zeros(b),
         )
@@ -223,8 +227,21 @@ class FusedAgent:
         return bool((st.episodes >= max_episodes).all())
 
     def exact_weights(self, st: FusedState) -> tuple[np.ndarray, np.ndarray]:
-        """Copies of ``theta`` and ``phi`` with every pending trace update applied (the trace state unchanged)."""
+        """Copies of ``theta`` and ``phi`` with every pending trace update applied (the trace state unchanged;
+        accumulating traces apply their updates as they go, so the tables are exact)."""
+        if self.traces == "accumulating":
+            return st.theta.copy(), st.phi.copy()
         return exact_tables(st.traces, st.phi_traces, st.theta, st.phi, self.shared_traces, self.own_phi_traces)
+
+    def _allocate_traces(self, *layout):
+        allocate = allocate_accumulating_traces if self.traces == "accumulating" else allocate_traces
+        return allocate(*layout)
+
+    def _check_traces(self, name: str, tr, layout: tuple, rows: int) -> None:
+        if self.traces == "accumulating":
+            check_accumulating_traces(name, tr, *layout)
+        else:
+            check_traces(name, tr, *layout, rows)
 
     def _check(self, st: FusedState, rows: int = 0) -> None:
         b, a, f = self.batch, self.n_actions, self.env.n_features
@@ -239,8 +256,8 @@ class FusedAgent:
                              f"{st.theta.shape}")
         dynamic = self.shaping.mode == SHAPING_DYNAMIC
         q_layout, phi_layout = self._traces_layout()
-        check_traces("traces", st.traces, *q_layout, rows * self.clock_steps_per_row)
-        check_traces("phi_traces", st.phi_traces, *phi_layout, rows)
+        self._check_traces("traces", st.traces, q_layout, rows * self.clock_steps_per_row)
+        self._check_traces("phi_traces", st.phi_traces, phi_layout, rows)
         if dynamic:
             if st.phi.shape != (b, a, f) or st.phi.dtype not in (np.float32, np.float64) \
                     or not st.phi.flags.c_contiguous:

@@ -48,6 +48,11 @@ def _open_trial(env, b):
                       tick_scratch(env.game.x.shape[1]))
 
 
+@implements(env_kernel.n_active, MarioEnv)
+def _n_active(env):
+    return 1
+
+
 @implements(env_kernel.features, MarioEnv)
 def _features(env, trial, x):
     x[0] = _index_of(trial.row, env.level.ic[3])

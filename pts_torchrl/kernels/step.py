@@ -2,13 +2,14 @@
 
 Once a trial's ``x, a, r, x', a'`` and the potentials are known, the loop (:mod:`pts_torchrl.kernels.agent`,
 for every env) calls :func:`shape_and_update`. The traces are touched only through
-:mod:`pts_torchrl.kernels.traces`, so another trace structure slots in there.
+:mod:`pts_torchrl.kernels.trace_kinds`' functions, compiled for the structure ``learner.traces`` chose (lazily
+applied replacing traces, or accumulating ones).
 """
 from __future__ import annotations
 
 from pts_torchrl.kernels._jit import leaf
 from pts_torchrl.kernels.behaviour import linear_value, max_value
-from pts_torchrl.kernels.traces import NOW, append, begin, end, value, visit
+from pts_torchrl.kernels.trace_kinds import NOW, append, begin, end, value, visit
 
 SHAPING_NONE = 0
 SHAPING_DYNAMIC = 1  # PTS with Phi learned on -R_pi

@@ -148,11 +148,9 @@ def test_a_run_resumes_exactly_from_its_state():
         assert np.array_equal(np.asarray(a), np.asarray(b))
 
 
-def test_a_bad_value_is_a_config_error_and_the_fused_engine_refuses_accumulating():
+def test_a_bad_value_is_a_config_error_and_the_fused_engine_takes_accumulating():
     with pytest.raises(ConfigError, match=r"target\.learner\.traces.*'replacing', 'accumulating'.*dutch"):
         load_config("configs/cart_pole.yaml", None, [*SMALL, "engine.backend=torch", "target.learner.traces=dutch"])
-    with pytest.raises(ConfigError, match=r"source\.learner\.traces.*engine\.backend: torch"):
-        load_config("configs/cart_pole.yaml", None, [*SMALL, "source.learner.traces=accumulating"])
-    agent = describe(_setup(TORCH, "base"))
-    with pytest.raises(ValueError, match="replacing traces only"):
-        agent_options(agent, None)
+    cfg = load_config("configs/cart_pole.yaml", None, [*SMALL, "source.learner.traces=accumulating"])
+    assert cfg.engine.backend == "fused" and cfg.source.learner.traces == "accumulating"
+    assert agent_options(describe(_setup(TORCH, "base")), None).traces == "accumulating"

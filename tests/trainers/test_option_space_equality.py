@@ -2,7 +2,8 @@
 the torch path on either backend (the compiled functions, torch operations everywhere).
 
 Every family x phase/method x learner x {dynamic, static} PTS x {Q, Q + Phi} selection x episode end
-(``standard``, ``authors_code``), with the PPR and initial-value overrides, at tiny sizes; the source
+(``standard``, ``authors_code``) x trace rule (``replacing``, ``accumulating``), with the PPR and initial-value
+overrides, at tiny sizes; the source
 policies are random tables rounded to one decimal, so greedy ties (and their tie-breaking draws) are frequent.
 """
 from __future__ import annotations
@@ -34,9 +35,11 @@ OPTIONS = [("base", False, False), ("ppr", False, False)] + [
     for corrected in (False, True)]
 
 
-def config(family: str, backend: str, kind: str, static: bool, corrected: bool, episode_end: str = "standard"):
+def config(family: str, backend: str, kind: str, static: bool, corrected: bool, episode_end: str = "standard",
+           traces: str = "replacing"):
     return load_config(f"configs/{family}", "quick", [
         f"source.learner.episode_end={episode_end}", f"target.learner.episode_end={episode_end}",
+        f"source.learner.traces={traces}", f"target.learner.traces={traces}",
         "trials=2", "engine.dtype=float64", "engine.chunk_steps=40", f"engine.backend={backend}",
         f"target.learner.kind={kind}", "transfer.ppr.psi=0.8", "transfer.ppr.decay=0.6",
         f"transfer.pts.static={str(static).lower()}", f"transfer.pts.corrected_selection={str(corrected).lower()}",
@@ -77,28 +80,33 @@ def source_weights(cfg, seed: int) -> torch.Tensor:
 
 
 def _cases():
-    """Every family x learner x episode end; CI (``-m "not slow"``) runs the standard end everywhere but Mario's
-    SARSA(lambda) (Mario's learner is Q(lambda)), and ``authors_code`` on Cart Pole (the end's hand-computed tests,
-    tests/learners/test_episode_end.py, cover every family on both engines); the rest, 4 min, under ``-m slow``."""
-    for episode_end, kind, family in itertools.product(["standard", "authors_code"], ["q_lambda", "sarsa_lambda"],
-                                                       sorted(TINY)):
-        in_ci = (episode_end == "standard" and (family, kind) != ("mario.yaml", "sarsa_lambda")) or \
-            family == "cart_pole.yaml"
-        yield pytest.param(family, kind, episode_end, marks=() if in_ci else pytest.mark.slow,
-                           id=f"{episode_end}-{kind}-{family}")
+    """Every family x learner x episode end x trace rule; CI (``-m "not slow"``) runs replacing traces with the
+    standard end everywhere but Mario's SARSA(lambda) (Mario's learner is Q(lambda)) and ``authors_code`` on Cart
+    Pole (the end's hand-computed tests, tests/learners/test_episode_end.py, cover every family on both engines),
+    and accumulating traces with Q(lambda) and the standard end on every family plus every Cart Pole case; the
+    rest under ``-m slow``."""
+    for traces, episode_end, kind, family in itertools.product(
+            ["replacing", "accumulating"], ["standard", "authors_code"], ["q_lambda", "sarsa_lambda"], sorted(TINY)):
+        if traces == "replacing":
+            in_ci = (episode_end == "standard" and (family, kind) != ("mario.yaml", "sarsa_lambda")) or \
+                family == "cart_pole.yaml"
+        else:
+            in_ci = (episode_end, kind) == ("standard", "q_lambda") or family == "cart_pole.yaml"
+        yield pytest.param(family, kind, episode_end, traces, marks=() if in_ci else pytest.mark.slow,
+                           id=f"{traces}-{episode_end}-{kind}-{family}")
 
 
-@pytest.mark.parametrize("family, kind, episode_end", list(_cases()))
-def test_every_option_gives_identical_episodes_and_weights_on_both_engines(family, kind, episode_end):
+@pytest.mark.parametrize("family, kind, episode_end, traces", list(_cases()))
+def test_every_option_gives_identical_episodes_and_weights_on_both_engines(family, kind, episode_end, traces):
     torch.set_num_threads(1)
-    source = source_weights(config(family, "torch", kind, False, False), 5)
+    source = source_weights(config(family, "torch", kind, False, False, traces=traces), 5)
     cases = [("source", "base", False, False)] + [("target", *option) for option in OPTIONS]
     differ, lengths = [], set()
     for (phase, method, static, corrected), seed in zip(cases, itertools.count(11)):
         results = {}
         for path in ("torch", "torch-ops", "fused"):  # torch-ops: the torch path as torch operations only
             backend, trace_backend = ("torch", "torch") if path == "torch-ops" else (path, "kernels")
-            cfg = config(family, backend, kind, static, corrected, episode_end)
+            cfg = config(family, backend, kind, static, corrected, episode_end, traces)
             task, learner = (cfg.source, cfg.source.learner) if phase == "source" else \
                 (cfg.target, cfg.target_learner(method))
             spec = RunSpec(phase, 4, method, seed, 3)
@@ -114,6 +122,6 @@ def test_every_option_gives_identical_episodes_and_weights_on_both_engines(famil
                     and (phi_t is None or np.array_equal(phi_t, phi_f)))
             if not same or (phi_t is not None) != expect_phi:
                 differ.append((path, phase, method, f"static={static}", f"corrected={corrected}"))
-    assert not differ, f"{family} {kind} {episode_end}: the engines differ for {differ}"
+    assert not differ, f"{family} {kind} {episode_end} {traces}: the engines differ for {differ}"
     if family != "mountain_car.yaml":  # Mountain Car needs thousands of steps to the goal: every episode is capped
         assert len(lengths) > 3  # episodes end at different steps (not all at the cap)
