@@ -8,6 +8,7 @@ specialisation runs only its own code.
 """
 from __future__ import annotations
 
+import functools
 import inspect
 
 from numba import types
@@ -40,11 +41,16 @@ def _forwarder(stub, dispatcher):
 
 
 def protocol(stub):
-    """Make ``stub`` (its body never runs) dispatch on its first argument's record class, in compiled code."""
+    """A protocol function of ``stub``'s name, signature and docstring (its body never runs): in compiled code it
+    dispatches on its first argument's record class; called from Python it refuses."""
+    @functools.wraps(stub)
+    def dispatching(*args):
+        raise NotImplementedError(f"{stub.__name__} is a protocol function of compiled code; call it from njit code")
+
     def typer(record, *args):
         if isinstance(record, types.BaseNamedTuple):
-            return _IMPLEMENTATIONS.get((stub, record.instance_class))
+            return _IMPLEMENTATIONS.get((dispatching, record.instance_class))
         return None  # numba reports that no implementation matches
     typer.__signature__ = inspect.signature(stub)  # numba checks the typer's parameters against the stub's
-    overload(stub, inline="always")(typer)
-    return stub
+    overload(dispatching, inline="always")(typer)
+    return dispatching

@@ -16,43 +16,36 @@ from pts_torchrl.kernels._dispatch import protocol
 @protocol
 def open_trial(env, b):
     """Trial ``b``'s working set: views of its state in ``env``'s arrays and its scratch, made once per chunk."""
-    raise NotImplementedError("an env kernel protocol function runs only inside compiled code")
 
 
 @protocol
 def n_active(env):
     """The number of active features of a state (a tile coder's tilings; 1 for a tabular index)."""
-    raise NotImplementedError("an env kernel protocol function runs only inside compiled code")
 
 
 @protocol
 def features(env, trial, x):
     """Write the active features of the trial's current state into ``x`` ``[n_active]`` int64."""
-    raise NotImplementedError("an env kernel protocol function runs only inside compiled code")
 
 
 @protocol
 def step(env, trial, a):
     """Advance the current state in place by action ``a``; returns ``(reward, terminated)``. Keeps what
     :func:`previous_observation` needs."""
-    raise NotImplementedError("an env kernel protocol function runs only inside compiled code")
 
 
 @protocol
 def reset(env, trial, b):
     """Set the trial's current state to copy ``b``'s start."""
-    raise NotImplementedError("an env kernel protocol function runs only inside compiled code")
 
 
 @protocol
 def observation(env, trial, x):
     """What a source policy and a state potential read of the current state, given its features ``x``: the state
     vector, or the tabular index."""
-    raise NotImplementedError("an env kernel protocol function runs only inside compiled code")
 
 
 @protocol
 def previous_observation(env, trial, x):
     """:func:`observation` of the state before the last :func:`step`, given that state's features ``x``."""
-    raise NotImplementedError("an env kernel protocol function runs only inside compiled code")
 

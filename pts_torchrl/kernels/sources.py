@@ -63,13 +63,11 @@ def linear_values(w, x, out):
 @protocol
 def source_scratch(src):
     """The per-trial scratch :func:`source_values` writes (``.q_src`` holds the values)."""
-    raise NotImplementedError("a source protocol function runs only inside compiled code")
 
 
 @protocol
 def source_values(src, w_src, obs, alt, sc):
     """``sc.q_src = Q_src(chi_S,alt(obs), .)`` with the trial's source weights ``w_src`` ``[A_src, F_src]``."""
-    raise NotImplementedError("a source protocol function runs only inside compiled code")
 
 
 @implements(source_scratch, TiledSource)

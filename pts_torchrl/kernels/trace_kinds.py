@@ -20,43 +20,36 @@ assert accumulating_traces.NOW == NOW
 @protocol
 def trial_traces(tr, b):
     """Trial ``b``'s views of the traces of B trials."""
-    raise NotImplementedError("a trace protocol function runs only inside compiled code")
 
 
 @protocol
 def begin(tr):
     """Start step ``now``."""
-    raise NotImplementedError("a trace protocol function runs only inside compiled code")
 
 
 @protocol
 def visit(tr, w, w2, x, a):
     """The traces of the active features ``x`` under action ``a`` (replacing: set to 1; accumulating: plus 1)."""
-    raise NotImplementedError("a trace protocol function runs only inside compiled code")
 
 
 @protocol
 def append(tr, k, c):
     """Table ``k``'s update coefficient of step ``now`` (``alpha delta`` or ``beta delta_phi``)."""
-    raise NotImplementedError("a trace protocol function runs only inside compiled code")
 
 
 @protocol
 def end(tr, w, w2, cut):
     """End step ``now``: its update applied (or deferred), then a cut or the decay by ``gamma lambda``."""
-    raise NotImplementedError("a trace protocol function runs only inside compiled code")
 
 
 @protocol
 def value(tr, w, k, x, a, now_k):
     """Table ``k``'s exact ``sum_i w[a, x_i]`` at clock ``now_k``."""
-    raise NotImplementedError("a trace protocol function runs only inside compiled code")
 
 
 @protocol
 def values(tr, w, k, x, now_k, out):
     """:func:`value` of every action into ``out``."""
-    raise NotImplementedError("a trace protocol function runs only inside compiled code")
 
 
 for _module, _record in ((traces, LazyTraces), (accumulating_traces, AccumulatingTraces)):
