@@ -72,3 +72,51 @@ def check_env(ctx: Any, env: Any, key: str) -> type:
         raise ctx.error(f"{key}.env.start", f"{env.start!r} is an option of {', '.join(takers)}; {env.name} allows "
                                             f"{', '.join(map(repr, env_class.START_MODES))}")
     return env_class
+
+
+def check_mapping(ctx: Any, key: str, name: str, pair: tuple[str, str]) -> None:
+    """Refuse a mapping that does not connect the (source env, target env) ``pair``."""
+    from pts_torchrl.envs.registry import MAPPING_ENVS  # the envs import torch: only when validating
+
+    envs = MAPPING_ENVS[name]
+    if (envs is None and pair[0] != pair[1]) or (envs is not None and envs != pair):
+        expected = "the same env for source and target" if envs is None else f"{envs[0]} -> {envs[1]}"
+        raise ctx.error(key, f"{name!r} connects {expected}, not {pair[0]} -> {pair[1]}")
+
+
+_SOURCE_KEYS = {"task": ("episodes",), "artifact": ("path", "trial"), "demonstrations": ("path",), "random": ("seed",)}
+"""The keys of a ``transfer.sources`` entry each kind takes (``mapping`` is every kind's)."""
+
+
+def check_sources(ctx: Any, cfg: ExperimentConfig) -> None:
+    """``transfer.sources`` and ``transfer.combine``: each entry's keys, files and mapping; what the engines run."""
+    transfer, pair = cfg.transfer, (cfg.source.env.name, cfg.target.env.name)
+    for i, entry in enumerate(transfer.sources):
+        key = f"transfer.sources[{i}]"
+        for name in ("episodes", "path", "trial", "seed"):
+            wanted = name in _SOURCE_KEYS[entry.kind]
+            if getattr(entry, name) is not None and not wanted:
+                raise ctx.error(f"{key}.{name}", f"is not a key of kind {entry.kind!r} (it takes "
+                                                 f"{', '.join([*_SOURCE_KEYS[entry.kind], 'mapping'])})")
+        if entry.kind in ("artifact", "demonstrations") and entry.path is None:
+            raise ctx.error(f"{key}.path", f"must name the {entry.kind} file")
+        if entry.path is not None and not Path(entry.path).is_file():
+            raise ctx.error(f"{key}.path", f"no such file: {entry.path!r} (relative paths start in the working "
+                                           "directory)")
+        if entry.kind == "random" and entry.seed is None:
+            raise ctx.error(f"{key}.seed", "must be set for a random source (its weights are drawn from it)")
+        if entry.episodes is not None and entry.episodes > cfg.source.episodes:
+            raise ctx.error(f"{key}.episodes", f"must lie in [1, source.episodes = {cfg.source.episodes}], got "
+                                               f"{entry.episodes}")
+        check_mapping(ctx, f"{key}.mapping", entry.mapping or transfer.mapping, pair)
+    if cfg.engine.backend == "fused" and transfer.sources and not (
+            len(transfer.sources) == 1 and transfer.sources[0].kind == "task"
+            and transfer.sources[0].mapping in (None, transfer.mapping)):
+        raise ctx.error("transfer.sources", "several sources, and sources other than the source task, need "
+                                            "engine.backend: torch")
+    if len(transfer.sources) > 1 and transfer.combine.rule == "ensemble":
+        if cfg.target.learner.episode_end != "standard":
+            raise ctx.error("transfer.combine.rule", "'ensemble' runs target.learner.episode_end: standard")
+        if transfer.pts.corrected_selection:
+            raise ctx.error("transfer.combine.rule", "'ensemble' chooses actions by its vote: set "
+                                                     "transfer.pts.corrected_selection: false")

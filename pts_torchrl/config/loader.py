@@ -27,7 +27,8 @@ from typing import Any, Literal
 import yaml
 
 from pts_torchrl._atomic import write_atomic
-from pts_torchrl.config.checks import check_env, check_override_key, check_values, validate_fused
+from pts_torchrl.config.checks import check_env, check_mapping, check_override_key, check_sources, check_values, \
+    validate_fused
 from pts_torchrl.config.schema import ExperimentConfig, TaskConfig
 from pts_torchrl.config.yaml_io import ConfigError, check_size, read_yaml, safe_load, short_repr
 
@@ -362,14 +363,8 @@ def _validate(ctx: _Context, cfg: ExperimentConfig) -> None:
         if not 1 <= n <= cfg.source.episodes:
             raise ctx.error(f"transfer.source_episodes[{i}]",
                             f"must lie in [1, source.episodes = {cfg.source.episodes}], got {n}")
-    from pts_torchrl.envs.registry import MAPPING_ENVS
-
-    envs = MAPPING_ENVS[transfer.mapping]
-    pair = (cfg.source.env.name, cfg.target.env.name)
-    if (envs is None and pair[0] != pair[1]) or (envs is not None and envs != pair):
-        expected = "the same env for source and target" if envs is None else f"{envs[0]} -> {envs[1]}"
-        raise ctx.error("transfer.mapping", f"{transfer.mapping!r} connects {expected}, "
-                                            f"not {pair[0]} -> {pair[1]}")
+    check_mapping(ctx, "transfer.mapping", transfer.mapping, (cfg.source.env.name, cfg.target.env.name))
+    check_sources(ctx, cfg)
 
 
 def _plain(value: Any) -> Any:

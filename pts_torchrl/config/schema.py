@@ -33,7 +33,12 @@ LearnerKind = Literal["q_lambda", "sarsa_lambda"]
 EpisodeEnd = Literal["standard", "authors_code"]
 ShapingKind = Literal["none", "cart_pole_angle"]
 Method = Literal["base", "ppr", "pts", "pts+ppr"]
-MappingName = Literal["mountain_car_3d_to_2d", "identity", "mario_drop_enemies"]
+MappingName = Literal["mountain_car_3d_to_2d", "mountain_car_3d_to_2d_x", "mountain_car_3d_to_2d_y", "identity",
+                      "mario_drop_enemies"]
+SourceKind = Literal["task", "artifact", "demonstrations", "random"]
+CombineRule = Literal["mean", "ensemble"]
+VoteRule = Literal["majority", "rank", "sum"]
+LibraryRule = Literal["prq", "uniform"]
 
 MAX_MAGNITUDE = 1e9
 """The largest initial Q value and shaping scale allowed (larger ones overflow the updates to NaN weights)."""
@@ -206,6 +211,45 @@ class PPRConfig:
 
 
 @dataclass(frozen=True, kw_only=True)
+class SourceConfig:
+    """One entry of ``transfer.sources`` (docs/several_sources.md).
+
+    Attributes:
+        kind: ``task`` (the source task's greedy policy after ``episodes`` episodes, learned in the run),
+            ``artifact`` (a saved policy file, its trial ``trial``), ``demonstrations`` (an npz of (state, action)
+            pairs) or ``random`` (a greedy policy of random Q weights drawn from ``seed``: a deliberately bad source).
+        episodes: ``task`` only; ``null`` takes the transferred length of ``transfer.source_episodes``.
+        path: ``artifact`` and ``demonstrations`` only. trial: ``artifact`` only. seed: ``random`` only.
+        mapping: its inter-task mapping; ``null`` takes ``transfer.mapping``.
+    """
+
+    kind: SourceKind = "task"
+    episodes: int | None = _field(None, lo=1)
+    path: str | None = None
+    trial: int | None = _field(None, lo=0)
+    seed: int | None = _field(None, lo=0)
+    mapping: MappingName | None = None
+
+
+@dataclass(frozen=True, kw_only=True)
+class CombineConfig:
+    """How several sources are combined (docs/several_sources.md).
+
+    Attributes:
+        rule: PTS's ``mean`` (one Phi on the mean of the sources' R_pi) or ``ensemble`` (one Phi and one Q per source,
+            actions by ``vote``; Brys et al. 2017).
+        vote: ``majority``, ``rank`` or ``sum`` (of min-max normalised Q values).
+        library: PPR's choice of the source to reuse each episode: ``prq`` (Fernandez & Veloso 2006's softmax over the
+            mean return of each source's episodes, temperature ``tau_step`` x episodes) or ``uniform``.
+    """
+
+    rule: CombineRule = "mean"
+    vote: VoteRule = "majority"
+    library: LibraryRule = "prq"
+    tau_step: float = _field(0.05, lo=0.0, hi=MAX_MAGNITUDE)
+
+
+@dataclass(frozen=True, kw_only=True)
 class TransferConfig:
     """What is transferred, when, and how (SPEC 1 and 4).
 
@@ -216,6 +260,9 @@ class TransferConfig:
         pts: PTS options.
         ppr: PPR options.
         initial_value_overrides: per-method target initial Q value (Heavy CP: ppr and pts+ppr -1).
+        sources: several sources used together (empty: the one source task, today's protocol); each
+            ``source_episodes`` value then labels a target run and is the length of ``task`` entries without one.
+        combine: how several sources are combined.
     """
 
     source_episodes: tuple[int, ...]
@@ -224,6 +271,8 @@ class TransferConfig:
     pts: PTSConfig
     ppr: PPRConfig
     initial_value_overrides: dict[Method, float] = field(default_factory=dict)
+    sources: tuple[SourceConfig, ...] = ()
+    combine: CombineConfig = CombineConfig()
 
 
 @dataclass(frozen=True, kw_only=True)
