@@ -30,6 +30,8 @@ path is its own kernel (``kernels/mario_agent.py``)."""
 
 MAPPING_ENVS: dict[str, tuple[str, str] | None] = {
     "mountain_car_3d_to_2d": ("mountain_car_2d", "mountain_car_3d"),
+    "mountain_car_3d_to_2d_x": ("mountain_car_2d", "mountain_car_3d"),
+    "mountain_car_3d_to_2d_y": ("mountain_car_2d", "mountain_car_3d"),
     "mario_drop_enemies": ("mario", "mario"),
     "identity": None,  # any pair of envs with the same name
 }

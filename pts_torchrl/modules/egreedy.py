@@ -36,8 +36,8 @@ def _greedy_choice(action_value: torch.Tensor, u_tie: torch.Tensor) -> tuple[tor
 
 
 def is_greedy(action_value: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-    """``Q(s, a) == max_b Q(s, b)`` per trial ``[B]`` (Watkins' cut condition is its negation)."""
-    taken = action_value.gather(-1, action[:, None]).squeeze(-1)
+    """``Q(s, a) == max_b Q(s, b)`` per trial ``[B]`` (any leading shape; Watkins' cut condition is its negation)."""
+    taken = action_value.gather(-1, action[..., None]).squeeze(-1)
     return taken == action_value.max(-1).values
 
 

@@ -162,6 +162,29 @@ def mountain_car_3d_to_2d(device: torch.device | str | None = None) -> InterTask
     )
 
 
+def mountain_car_3d_to_2d_single(axis: str, device: torch.device | str | None = None) -> InterTaskMapping:
+    """One of the two unambiguous halves of :func:`mountain_car_3d_to_2d` (its footnote 3's ensemble members).
+
+    ``axis="x"``: chi_S ``(x, v_x, y, v_y) -> (x, v_x)``, chi_A Neutral, South, North -> Neutral, West -> Left,
+    East -> Right, rho_A Left -> West, Neutral -> Neutral, Right -> East. ``axis="y"``: the same with ``(y, v_y)``,
+    South and North (West and East -> Neutral).
+
+    Example:
+        >>> mountain_car_3d_to_2d_single("y").action_map.tolist()
+        [1, 1, 1, 0, 2]
+    """
+    if axis not in ("x", "y"):
+        raise ValueError(f"axis must be 'x' or 'y', got {axis!r}")
+    dims, chi_a, rho_a = ([0, 1], [1, 0, 2, 1, 1], [1, 0, 2]) if axis == "x" else ([2, 3], [1, 1, 1, 0, 2], [3, 0, 4])
+    return InterTaskMapping(
+        state_maps=(SelectDims(dims, device),),
+        state_probabilities=_tensor([1.0], torch.float64, device),
+        action_map=_tensor(chi_a, torch.int64, device),
+        reuse_actions=_tensor(rho_a, torch.int64, device)[:, None],
+        reuse_probabilities=torch.ones(3, 1, dtype=torch.float64, device=device),
+    )
+
+
 def mario_drop_enemies(n_actions: int = 12, device: torch.device | str | None = None) -> InterTaskMapping:
     """Mario with enemies (target) -> Mario without enemies (source), Brys et al. 2015 section 4.3.
 

@@ -12,6 +12,14 @@ from pts_torchrl.modules.mappings import InterTaskMapping
 from pts_torchrl.modules.source_policy import SourcePolicy
 
 
+def reused_action(source_policy: SourcePolicy, mapping: InterTaskMapping, observation: torch.Tensor,
+                  draws: torch.Tensor) -> torch.Tensor:
+    """``rho_A(pi_src(chi_S(s)))`` ``[B]``: the mapped source action, chi_S, ties and rho_A sampled from ``draws``."""
+    source_observation = mapping.sample_state(observation, draws[:, U_CHI])
+    source_action = source_policy.sample(source_observation, draws[:, U_TIE])
+    return mapping.reuse_action(source_action, draws[:, U_RHO])
+
+
 class PolicyReuse(Exploration):
     """With probability psi take the mapped source action ``rho_A(pi_src(chi_S(s)))``, else epsilon-greedy.
 
@@ -78,9 +86,7 @@ class PolicyReuse(Exploration):
 
     def reused_action(self, observation: torch.Tensor, draws: torch.Tensor) -> torch.Tensor:
         """``rho_A(pi_src(chi_S(s)))`` ``[B]`` with the mappings sampled from ``draws``."""
-        source_observation = self.mapping.sample_state(observation, draws[:, U_CHI])
-        source_action = self.source_policy.sample(source_observation, draws[:, U_TIE])
-        return self.mapping.reuse_action(source_action, draws[:, U_RHO])
+        return reused_action(self.source_policy, self.mapping, observation, draws)
 
     def select(self, action_value: torch.Tensor, observation: torch.Tensor, draws: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Action ``[B]`` and greedy flag ``[B]`` from Q ``[B, A]``, observations and draws ``[B, 6]``."""

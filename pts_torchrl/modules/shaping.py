@@ -15,6 +15,7 @@ from pts_torchrl.modules.episode_start_potential import EpisodeStartPotential
 from pts_torchrl.modules.linear_q import LinearQ
 from pts_torchrl.modules.mappings import InterTaskMapping
 from pts_torchrl.modules.source_policy import SourcePolicy
+from pts_torchrl.modules.source_set import secondary_rewards
 from pts_torchrl.modules.transition import Transition
 
 
@@ -76,11 +77,7 @@ class TransferShaping(TensorDictModuleBase):
 
     def secondary_rewards(self, observation: torch.Tensor) -> torch.Tensor:
         """``R_pi(s, .)`` ``[B, A]`` for target observations ``[B, d]``."""
-        total = torch.zeros(observation.shape[0], self.mapping.n_target_actions, dtype=torch.float64,
-                            device=observation.device)
-        for state_map in self.mapping.state_maps:
-            total = total + self.source_policy.action_weights(state_map(observation))[:, self.mapping.action_map]
-        return total / len(self.mapping.state_maps)
+        return secondary_rewards(self.source_policy, self.mapping, observation)
 
     def secondary_reward(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """``R_pi(s, a)`` ``[B]`` for target observations ``[B, d]`` and target actions ``[B]``."""
