@@ -53,7 +53,7 @@ class Schedule:
         tasks = []
         for experiment, run in self.runs:
             spec = run.spec
-            if run.started or (spec.phase == "target" and not experiment.policy_path(spec.source_episodes).exists()):
+            if run.started or not experiment.sources_ready(spec):
                 continue
             run.started = True
             weights = experiment.source_weights(spec)

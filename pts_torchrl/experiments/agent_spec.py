@@ -10,7 +10,7 @@ initial value and the trials' env seeds are read from here.
 Example:
     >>> import torch
     >>> from pts_torchrl.config import load_config
-    >>> from pts_torchrl.experiments.run_setup import RunSetup, RunSpec
+    >>> from pts_torchrl.experiments.run_setup import RunSetup, SourceInputs, RunSpec
     >>> cfg = load_config("configs/cart_pole.yaml", "quick", ["transfer.pts.static=true"])
     >>> spec, source = RunSpec("target", 25, "pts+ppr", 7, 3), torch.zeros(20, 2, 468512)
     >>> agent = describe(RunSetup(cfg.target, cfg.target_learner("pts+ppr"), spec, cfg, source))
@@ -24,8 +24,8 @@ from typing import Literal
 
 import torch
 
-from pts_torchrl.config.schema import EnvConfig, FeaturesConfig, LearnerConfig, MappingName, PPRConfig
-from pts_torchrl.experiments.run_setup import RunSetup
+from pts_torchrl.config.schema import CombineConfig, EnvConfig, FeaturesConfig, LearnerConfig, MappingName, PPRConfig
+from pts_torchrl.experiments.run_setup import RunSetup, SourceInputs
 from pts_torchrl.facts.agent_options import EpisodeEnd as EpisodeEndSemantics
 from pts_torchrl.facts.agent_options import Shaping
 
@@ -48,6 +48,8 @@ class AgentSpec:
             inter-task mapping (PTS and PPR; ``None`` otherwise).
         trials, first_trial, episodes, seed (of the learner's draws), env_seeds (one per trial), dtype,
             device, chunk_steps: the run (trials ``first_trial ..`` of a run split into blocks).
+        sources, combine: several sources (``transfer.sources``; then ``source_weights`` is ``None``) and how they
+            are combined; ``None`` for one source.
     """
 
     env: EnvConfig
@@ -70,6 +72,8 @@ class AgentSpec:
     dtype: Literal["float32", "float64"]
     device: str
     chunk_steps: int
+    sources: SourceInputs | None = None
+    combine: CombineConfig | None = None
 
     @property
     def uses_source(self) -> bool:
@@ -96,12 +100,14 @@ def describe(setup: RunSetup) -> AgentSpec:
     transfer = pts or ppr
     if transfer and setup.source_weights is None:
         raise ValueError(f"method {method!r} needs the source policy's weights (RunSetup.source_weights)")
+    several = isinstance(setup.source_weights, SourceInputs)
     return AgentSpec(
         env=task.env, features=task.features, learner=setup.learner,
         episode_end=episode_end_semantics(setup.learner, task.env), shaping=shaping,
         potential_scale=task.shaping.scale, beta=cfg.transfer.pts.beta,
         corrected_selection=pts and cfg.transfer.pts.corrected_selection, ppr=cfg.transfer.ppr if ppr else None,
         mapping=cfg.transfer.mapping if transfer else None, source_features=cfg.source.features if transfer else None,
-        source_weights=setup.source_weights if transfer else None, trials=cfg.trials, first_trial=setup.first_trial,
+        source_weights=setup.source_weights if transfer and not several else None, trials=cfg.trials, first_trial=setup.first_trial,
         episodes=setup.spec.episodes, seed=setup.spec.seed, env_seeds=tuple(setup.env_seeds), dtype=cfg.engine.dtype, device=cfg.engine.device,
-        chunk_steps=cfg.engine.chunk_steps)
+        chunk_steps=cfg.engine.chunk_steps, sources=setup.source_weights if transfer and several else None,
+        combine=cfg.transfer.combine if transfer and several else None)

@@ -31,7 +31,8 @@ from pts_torchrl.trainers.deferred_stop import DeferredStop
 from pts_torchrl.experiments.factories import make_source_policy
 from pts_torchrl.experiments.engines import make_run
 from pts_torchrl.trainers.results_dir import MANIFEST, ResultsDirError, record_episodes, write_manifest
-from pts_torchrl.experiments.run_setup import RunSetup, RunSpec
+from pts_torchrl.experiments.run_setup import RunSetup, RunSpec, SourceInputs
+from pts_torchrl.experiments.several_sources import source_inputs, task_lengths
 
 
 def derived_seed(seed: int, label: str) -> int:
@@ -50,12 +51,19 @@ def config_digest(cfg: ExperimentConfig) -> str:
 def plan_runs(cfg: ExperimentConfig) -> list[RunSpec]:
     """Every run of the experiment, in order: source runs (shortest first), then target runs."""
     source_seed = derived_seed(cfg.seed, "source")
-    lengths = sorted(set(cfg.transfer.source_episodes) | {cfg.source.episodes})
+    lengths = sorted(policy_lengths(cfg) | {cfg.source.episodes})
     plan = [RunSpec("source", 0, "base", source_seed, k) for k in lengths]
     for k in cfg.transfer.source_episodes:
         for method in cfg.transfer.methods:
             plan.append(RunSpec("target", k, method, derived_seed(cfg.seed, f"target-{k}-{method}"), cfg.target.episodes))
     return plan
+
+
+def policy_lengths(cfg: ExperimentConfig) -> set[int]:
+    """The source-run lengths whose policies target runs read: ``transfer.source_episodes`` (and the lengths of
+    ``task`` entries of ``transfer.sources``)."""
+    fixed = {entry.episodes for entry in cfg.transfer.sources if entry.kind == "task" and entry.episodes}
+    return set(cfg.transfer.source_episodes) | fixed
 
 
 def versions() -> dict[str, str]:
@@ -157,7 +165,7 @@ class Experiment:
             for path in (self.result_path(spec), self.checkpoint_path(spec)):
                 if path.exists():
                     load_checkpoint(path, self.tag(path))
-            if (spec.phase == "source" and spec.episodes in self.cfg.transfer.source_episodes
+            if (spec.phase == "source" and spec.episodes in policy_lengths(self.cfg)
                     and self.result_path(spec).exists()):
                 self._policy(spec.episodes)
         for path, _, _ in self._block_files():
@@ -182,11 +190,22 @@ class Experiment:
                 self.run_one(spec)
         return self.write_episodes()
 
-    def source_weights(self, spec: RunSpec) -> torch.Tensor | None:
-        """A target run's per-trial source Q weights, from its policy artifact (the source run must be done)."""
+    def source_weights(self, spec: RunSpec) -> torch.Tensor | SourceInputs | None:
+        """A target run's per-trial source Q weights, from its policy artifact (the source run must be done), or its
+        several sources (``transfer.sources``)."""
         if spec.phase == "source":
             return None
+        if self.cfg.transfer.sources:
+            return source_inputs(self.cfg, spec.source_episodes, lambda k: self._policy(k).q.weight)
         return self._policy(spec.source_episodes).q.weight
+
+    def sources_ready(self, spec: RunSpec) -> bool:
+        """Whether every source policy a run reads has been written (a source run: always)."""
+        if spec.phase == "source":
+            return True
+        sources = self.cfg.transfer.sources
+        lengths = task_lengths(sources, spec.source_episodes) if sources else {spec.source_episodes}
+        return all(self.policy_path(k).exists() for k in lengths)
 
     def setup(self, spec: RunSpec) -> RunSetup:
         """What a run of all the trials needs; a target run loads its source policy artifact."""
@@ -212,7 +231,7 @@ class Experiment:
             steps = f"{spec.phase}.learner.alpha"
             steps = f"transfer.pts.beta or {steps}" if "pts" in spec.method else steps
             raise ConfigError(f"run {spec.name} diverged (NaN or infinite Q weights or returns): lower {steps}")
-        if spec.phase == "source" and spec.episodes in self.cfg.transfer.source_episodes:
+        if spec.phase == "source" and spec.episodes in policy_lengths(self.cfg):
             make_dirs(self.policy_path(spec.episodes).parent, self.out_dir)
             policy = make_source_policy(self.cfg.source.features, result.weights)
             save_source_policy(self.policy_path(spec.episodes), policy, source_env=self.cfg.source.env.name,

@@ -6,7 +6,7 @@ import torch
 from pts_torchrl.config.schema import EnvConfig, FeaturesConfig
 from pts_torchrl.envs.registry import ENVS
 from pts_torchrl.modules import InterTaskMapping, LinearQ, TabularEncoder, TileCoder, identity_mapping, mountain_car_3d_to_2d
-from pts_torchrl.modules.mappings import mario_drop_enemies
+from pts_torchrl.modules.mappings import mario_drop_enemies, mountain_car_3d_to_2d_single
 from pts_torchrl.modules.source_policy import GreedySourcePolicy
 
 DTYPES = {"float32": torch.float32, "float64": torch.float64}
@@ -48,11 +48,13 @@ def make_mapping(name: str, n_target_actions: int, device: torch.device | str = 
     """The inter-task mapping named in the config."""
     if name == "mountain_car_3d_to_2d":
         return mountain_car_3d_to_2d(device)
+    if name in ("mountain_car_3d_to_2d_x", "mountain_car_3d_to_2d_y"):
+        return mountain_car_3d_to_2d_single(name[-1], device)
     if name == "identity":
         return identity_mapping(n_target_actions, device)
     if name == "mario_drop_enemies":
         return mario_drop_enemies(n_target_actions, device)
-    raise ValueError(f"mapping {name!r} has no factory yet; known: mountain_car_3d_to_2d, identity, mario_drop_enemies")
+    raise ValueError(f"mapping {name!r} has no factory yet; known: mountain_car_3d_to_2d(_x, _y), identity, mario_drop_enemies")
 
 
 def make_source_policy(features: FeaturesConfig, weights: torch.Tensor) -> GreedySourcePolicy:

@@ -12,6 +12,7 @@ from pts_torchrl.modules.shaping import cart_pole_angle_potential
 from pts_torchrl.experiments.agent_spec import describe
 from pts_torchrl.experiments.factories import DTYPES, make_encoder, make_env, make_mapping, make_source_policy, make_task
 from pts_torchrl.experiments.run_setup import RunSetup
+from pts_torchrl.experiments.several_sources import several_source_agent
 from pts_torchrl.trainers.online import OnlineTrainer
 
 
@@ -27,25 +28,35 @@ class TorchRun:
         self.env = env
         task = make_task(env, encoder)
         n_active = agent.features.n_active
-        q = LinearQ(batch, task.n_actions, encoder.n_features, n_active, learner_cfg.initial_value, dtype=dtype,
-                    device=device)
-        learner = TDLambda(q, learner_cfg.kind, learner_cfg.alpha, learner_cfg.gamma, learner_cfg.lmbda,
-                           learner_cfg.trace_threshold, agent.episode_end)
+
+        def new_learner():
+            q = LinearQ(batch, task.n_actions, encoder.n_features, n_active, learner_cfg.initial_value, dtype=dtype,
+                        device=device)
+            return q, TDLambda(q, learner_cfg.kind, learner_cfg.alpha, learner_cfg.gamma, learner_cfg.lmbda,
+                               learner_cfg.trace_threshold, agent.episode_end)
+
+        def new_pts(source, mapping):
+            return PolicyTransferShaping(source, mapping, batch, encoder.n_features, n_active, agent.beta,
+                                         learner_cfg.gamma, learner_cfg.lmbda, learner_cfg.trace_threshold,
+                                         agent.shaping == "static", dtype=dtype, device=device,
+                                         episode_end=agent.episode_end)
+
+        q, learner = new_learner()
         behaviour, shaping = EpsilonGreedy(learner_cfg.epsilon, device=device), None
         if agent.shaping == "state":
             shaping = StatePotentialShaping(cart_pole_angle_potential(agent.potential_scale), learner_cfg.gamma,
                                             episode_end=agent.episode_end, batch_size=batch, device=device)
-        if agent.uses_source:
+        if agent.sources is not None:
+            q, learner, behaviour, shaping = several_source_agent(agent, task.n_actions, q, learner, shaping,
+                                                                  new_learner, new_pts, device)
+        elif agent.uses_source:
             source = make_source_policy(agent.source_features, agent.source_weights.to(device))
             mapping = make_mapping(agent.mapping, task.n_actions, device)
-        if agent.ppr is not None:
-            behaviour = PolicyReuse(source, mapping, batch, learner_cfg.epsilon, agent.ppr.psi, agent.ppr.decay,
-                                    device=device)
-        if agent.shaping in ("dynamic", "static"):
-            shaping = PolicyTransferShaping(source, mapping, batch, encoder.n_features, n_active, agent.beta,
-                                            learner_cfg.gamma, learner_cfg.lmbda, learner_cfg.trace_threshold,
-                                            agent.shaping == "static", dtype=dtype, device=device,
-                                            episode_end=agent.episode_end)
+            if agent.ppr is not None:
+                behaviour = PolicyReuse(source, mapping, batch, learner_cfg.epsilon, agent.ppr.psi, agent.ppr.decay,
+                                        device=device)
+            if agent.shaping in ("dynamic", "static"):
+                shaping = new_pts(source, mapping)
         self.trainer = OnlineTrainer(task, q, learner, behaviour, shaping, episodes=agent.episodes, seed=agent.seed,
                                      first_trial=agent.first_trial, chunk_steps=agent.chunk_steps,
                                      corrected_selection=agent.corrected_selection)

@@ -39,7 +39,7 @@ class OnlineTrainer(nn.Module):
         learner: its update, :class:`~pts_torchrl.learners.TDLambda` or
             :class:`~pts_torchrl.learners.SemiGradientTD`.
         behaviour: ``select(action_value, observation, draws) -> (action, greedy)`` and
-            ``end_episodes(mask)``.
+            ``end_episodes(mask)``; ``record_returns(ended, returns)`` too where it has one.
         shaping: ``None`` or a module with ``shaping_reward(transition) -> F``.
         episodes: episodes per trial. seed: of the learner's draws. chunk_steps: draws per chunk.
         first_trial: the index of the batch's first trial (each trial draws from its own stream).
@@ -48,6 +48,9 @@ class OnlineTrainer(nn.Module):
     With a learner whose ``episode_end`` is the authors' (``framework`` / ``mario_code``), an ended
     episode takes one more update before its reset: ``learner.end_episodes`` at ``(x_T, a_T)`` with the
     shaping's ``end_shaping`` as ``F_end`` (0 without shaping; docs/authors_code.md).
+
+    An ensemble (:mod:`pts_torchrl.modules.ensemble`) runs through the same step: its Q gives ``[K, B, A]``, its
+    shaping ``F`` ``[K, B]``, so ``r + F`` is each learner's reward, and its behaviour votes.
 
     Everything runs on the device of the task's features; the modules must live there too. Steps run
     without autograd (a neural learner enables it for its own update).
@@ -151,6 +154,9 @@ class OnlineTrainer(nn.Module):
         trials = ended.nonzero().squeeze(-1)
         self.steps[trials, self.episode[trials]] = self.episode_step[trials]
         self.returns[trials, self.episode[trials]] = self.episode_return[trials]
+        record = getattr(self.behaviour, "record_returns", None)  # PPR over a library of sources
+        if record is not None:
+            record(ended, self.episode_return)
         self.episode += ended
         self.episode_step.masked_fill_(done, 0)
         self.episode_return.masked_fill_(done, 0.0)
