@@ -216,7 +216,7 @@ class SourceConfig:
 
     Attributes:
         kind: ``task`` (the source task's greedy policy after ``episodes`` episodes, learned in the run),
-            ``artifact`` (a saved policy file, its trial ``trial``), ``demonstrations`` (an npz of (state, action)
+            ``artifact`` (a saved policy file: trial ``b`` of it for trial ``b``, or its trial ``trial`` for all), ``demonstrations`` (an npz of (state, action)
             pairs) or ``random`` (a greedy policy of random Q weights drawn from ``seed``: a deliberately bad source).
         episodes: ``task`` only; ``null`` takes the transferred length of ``transfer.source_episodes``.
         path: ``artifact`` and ``demonstrations`` only. trial: ``artifact`` only. seed: ``random`` only.

@@ -51,6 +51,18 @@ def random_weights(cfg: ExperimentConfig, seed: int) -> torch.Tensor:
                         for s in trial_seeds(seed, 0, cfg.trials, RANDOM_SOURCE_STREAM)])
 
 
+def artifact_weights(cfg: ExperimentConfig, entry: SourceConfig) -> torch.Tensor:
+    """An ``artifact`` entry without ``trial``: its Q weights, trial ``b`` of the file for trial ``b`` of the run."""
+    from pts_torchrl.modules import load_source_policy
+
+    policy, _ = load_source_policy(entry.path, expected_env=cfg.source.env.name)
+    weights = policy.q.weight
+    if weights.shape[0] < cfg.trials:
+        raise ValueError(f"{entry.path} holds {weights.shape[0]} trials' policies, the run has {cfg.trials} trials; "
+                         "give the entry a trial: N (one policy for every trial)")
+    return weights[:cfg.trials]
+
+
 def source_inputs(cfg: ExperimentConfig, transferred: int,
                   task_weights: Callable[[int], torch.Tensor]) -> torch.Tensor | SourceInputs:
     """A target run's sources: ``task_weights(K)`` (the policy after ``K`` source episodes) for ``task`` entries."""
@@ -61,8 +73,10 @@ def source_inputs(cfg: ExperimentConfig, transferred: int,
     for entry in entries:
         if entry.kind == "task":
             weights.append(task_weights(entry.episodes or transferred))
+        elif entry.kind == "random":
+            weights.append(random_weights(cfg, entry.seed))
         else:
-            weights.append(random_weights(cfg, entry.seed) if entry.kind == "random" else None)
+            weights.append(artifact_weights(cfg, entry) if entry.kind == "artifact" and entry.trial is None else None)
     return SourceInputs(entries, tuple(weights), cfg.source.env.name)
 
 
