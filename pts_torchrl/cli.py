@@ -5,6 +5,8 @@
     pts-torchrl resume DIR [--quiet]
     pts-torchrl sweep CONFIG --grid key=[v1,v2,...] ... [--profile ...] [--set ...] [--out DIR] [--force]
     pts-torchrl report DIR
+    pts-torchrl record CONFIG (--policy FILE [--trial N] | --scripted) --episodes N --out FILE.npz
+    pts-torchrl play CONFIG --episodes N --out FILE.npz
 
 Every error a user can cause (config, files, results, memory) is one line and exit status 2
 (``--debug`` adds the traceback); SIGINT and SIGTERM stop with the ``resume`` command to continue.
@@ -68,6 +70,18 @@ def _parser() -> argparse.ArgumentParser:
     report = verbs.add_parser("report", parents=[common],
                               help="(re)write stats.csv, the figures and REPORT.md of a results directory")
     report.add_argument("dir")
+    record = verbs.add_parser("record", parents=[common], help="write a policy's demonstrations of the source task")
+    play = verbs.add_parser("play", parents=[common], help="play the source task in the terminal, recording it")
+    for sub in (record, play):
+        sub.add_argument("config", help="a YAML file: its source task is the one demonstrated")
+        sub.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+        sub.add_argument("--episodes", type=int, default=1)
+        sub.add_argument("--seed", type=int, default=0)
+        sub.add_argument("--out", required=True, help="the demonstrations file (.npz; docs/several_sources.md)")
+    what = record.add_mutually_exclusive_group(required=True)
+    what.add_argument("--policy", help="a saved source policy (policies/source-K.pt of a results directory)")
+    what.add_argument("--scripted", action="store_true", help="the env's scripted policy (pts_torchrl.play.SCRIPTED)")
+    record.add_argument("--trial", type=int, default=0, help="which trial's policy of --policy")
     return parser
 
 
@@ -168,7 +182,29 @@ def _report(out: Path, where: _Where) -> None:
         print(f"report {write_report(out)}")
 
 
+def _demonstrate(args) -> None:
+    from pts_torchrl import play
+    from pts_torchrl.config import load_config
+    from pts_torchrl.modules.demonstrations import save_demonstrations
+
+    if args.episodes < 1:
+        raise UserError(f"--episodes must be at least 1, got {args.episodes}")
+    task = load_config(Path(args.config), None, args.overrides).source
+    if args.verb == "play":
+        demos = play.play(task, args.episodes, args.seed)
+    else:
+        if args.scripted and task.env.name not in play.SCRIPTED:
+            raise UserError(f"no scripted policy for {task.env.name!r} (scripted: {', '.join(play.SCRIPTED)})")
+        policy = play.SCRIPTED[task.env.name] if args.scripted else play.source_policy(args.policy, args.trial, args.seed)
+        demos = play.record(task, policy, args.episodes, args.seed)
+    save_demonstrations(args.out, demos)
+    print(f"{len(demos.actions)} (state, action) pairs of {len(demos.returns)} episodes (returns "
+          f"{', '.join(f'{r:g}' for r in demos.returns)}) in {args.out}")
+
+
 def _dispatch(args, where: _Where) -> None:
+    if args.verb in ("record", "play"):
+        return _demonstrate(args)
     if args.verb != "report":
         _check_executor(args)
     if args.verb == "run":
