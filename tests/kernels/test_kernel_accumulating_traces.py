@@ -46,7 +46,8 @@ def test_accumulating_traces_equal_dense_traces(gl, thr, n_tables, n_active):
     dense, out, worst, most = DenseAccumulating(ws0, gl, thr), np.empty(A), 0.0, 0
     pool = np.arange(12)  # a small pool: many revisits, under other actions too
     for step in range(3000):
-        x, a, x_read = rng.choice(pool, n_active, replace=False), int(rng.integers(A)), rng.choice(pool, n_active, False)
+        x, x_read = rng.choice(pool, n_active, replace=False), rng.choice(pool, n_active, replace=False)
+        a = int(rng.integers(A))
         cs, cut, visiting = rng.normal(size=n_tables) * 0.1, rng.random() < 0.05, rng.random() >= 0.02
         now = tr.clock[NOW]
         assert now == step

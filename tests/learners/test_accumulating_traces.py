@@ -14,7 +14,9 @@ from pts_torchrl.config.yaml_io import ConfigError
 from pts_torchrl.experiments.agent_spec import describe
 from pts_torchrl.experiments.fused_run import agent_options
 from pts_torchrl.experiments.runs import TorchRun
-from pts_torchrl.kernels.accumulating_traces import allocate_accumulating_traces, append, begin, end, trial_traces, visit
+from pts_torchrl.kernels.accumulating_traces import (
+    allocate_accumulating_traces, append, begin, end, trial_traces, visit,
+)
 from pts_torchrl.learners import TDLambda
 from pts_torchrl.learners.accumulating_traces import AccumulatingTraces
 from pts_torchrl.modules import LinearQ
