@@ -21,8 +21,9 @@ class AccumulatingTraces(nn.Module):
     dense rule ``e[e < threshold] = 0``). A trace visited often outlives a replacing one, so nothing is deferred:
     per trial the live entries ``(feature, action, e)`` (``feature = -1``: free), at most ``n_active L_max``
     (:func:`~pts_torchrl.facts.traces.accumulating_length`); :meth:`finish` writes the step's update and decays
-    them. Per step O(n_active x live entries) torch operations (finding ``(f, a)`` among the entries), independent
-    of the table size; the weights are always exact, so ``LinearQ`` reads its tables as they are (it is not
+    them. Per step O(n_active x capacity) elementwise work (finding ``(f, a)`` among all ``n_active L_max`` slots),
+    independent of the table size but not cheap: MC2D at B = 100 (L_max 194) runs about 20x slower than the compiled
+    replacing traces (docs/architecture.md, "Sparse traces"); the weights are always exact, so ``LinearQ`` reads its tables as they are (it is not
     attached) and :meth:`materialize` has nothing to add. Torch operations on any device (no compiled backend);
     the float64 operations are those of the fused engine's :mod:`pts_torchrl.kernels.accumulating_traces`.
     """
