@@ -127,22 +127,22 @@ def test_repeated_features_are_refused():
 
 
 def test_the_config_key_reaches_q_and_phi_and_replacing_stays_the_default():
-    default = TorchRun(_setup(["engine.backend=torch"], "pts")).trainer
+    default = TorchRun(describe(_setup(["engine.backend=torch"], "pts"))).trainer
     assert type(default.learner.traces).__name__ == "LazyTraces" == type(default.shaping.learner.traces).__name__
-    trainer = TorchRun(_setup(TORCH, "pts+ppr")).trainer
+    trainer = TorchRun(describe(_setup(TORCH, "pts+ppr"))).trainer
     assert isinstance(trainer.learner.traces, AccumulatingTraces)
     assert isinstance(trainer.shaping.learner.traces, AccumulatingTraces)  # PTS's Phi takes the learner's rule
     trainer.run()
     assert (trainer.steps > 0).all() and torch.isfinite(trainer.q.weight).all()
-    authors = TorchRun(_setup([*TORCH, "target.learner.episode_end=authors_code"], "pts")).trainer
+    authors = TorchRun(describe(_setup([*TORCH, "target.learner.episode_end=authors_code"], "pts"))).trainer
     authors.run()  # the framework's ending with accumulating traces for Q and Phi
     assert (authors.steps > 0).all() and torch.isfinite(authors.shaping.phi.weight).all()
 
 
 def test_a_run_resumes_exactly_from_its_state():
-    whole, first = TorchRun(_setup(TORCH, "pts")), TorchRun(_setup(TORCH, "pts"))
+    whole, first = TorchRun(describe(_setup(TORCH, "pts"))), TorchRun(describe(_setup(TORCH, "pts")))
     first.advance(0.0)  # 64 steps
-    resumed = TorchRun(_setup(TORCH, "pts"))
+    resumed = TorchRun(describe(_setup(TORCH, "pts")))
     resumed.load_state_dict(copy.deepcopy(first.state_dict()))
     for run in (whole, resumed):
         run.trainer.run()
