@@ -113,41 +113,55 @@ def _state_potential(shaping, obs):
 
 
 @inlined_leaf
-def _choose(b, env, trial, x, q, q_sel, pot, lp, shaping, src, sc, use_ppr, ps, tab, trb, ptrb, u):
-    """``a = behaviour(Q(x, .), s, u)`` for the trial's current state ``s`` with features ``x``; ``q`` keeps
-    ``Q(x, .)``."""
-    w_src = src.weights[b]
+def _choose(env, trial, x, q, q_sel, pot, w, pw, w_src, lp, shaping, src, sc, use_ppr, ps, trb, ptrb, u):
+    """``a = behaviour(Q(x, .), s, u)`` for the trial's current state ``s`` with features ``x`` (the trial's tables
+    ``w``, ``pw``, ``w_src`` passed as views made once: a view made per step costs its reference counting);
+    ``q`` keeps ``Q(x, .)``."""
     obs = observation(env, trial, x)
-    values(trb, tab.theta[b], 0, x, trb.clock[NOW], q)
-    _selection(q, pot, obs, x, tab.phi[b], trb, ptrb, shaping, lp, src, w_src, sc, q_sel)
+    values(trb, w, 0, x, trb.clock[NOW], q)
+    _selection(q, pot, obs, x, pw, trb, ptrb, shaping, lp, src, w_src, sc, q_sel)
     return behave(q_sel, obs, u, lp.epsilon, use_ppr, ps, src, w_src, sc)
+
+
+class Scratch(NamedTuple):
+    """One trial's buffers for a chunk: the features of ``s`` and ``s'``, ``Q(x', .)``, the selection values, a
+    potential row and the potentials of ``s`` and ``s'``."""
+
+    x: np.ndarray  # [n_active] int64
+    x_next: np.ndarray
+    q_next: np.ndarray  # [A] float64
+    q_sel: np.ndarray
+    pot: np.ndarray
+    r_s: np.ndarray
+    r_n: np.ndarray
 
 
 @nb.njit(cache=CACHE)
 def _run_trial(b, env, lp, shaping, src, use_ppr, ppr_decay, ct, tab, draws, max_episodes, steps_out, returns_out):
+    """Trial ``b``'s chunk: its views and buffers made here (reference-counted), the steps in :func:`_advance`."""
+    if ct.cursor[b] >= draws.shape[0] or ct.episodes[b] >= max_episodes:
+        return
+    n_actions = tab.theta.shape[1]
+    x = np.empty(n_active(env), np.int64)
+    buf = Scratch(x, np.empty_like(x), np.empty(n_actions), np.empty(n_actions), np.empty(n_actions),
+                  np.empty(n_actions), np.empty(n_actions))
+    _advance(b, env, open_trial(env, b), lp, shaping, src, source_scratch(src), buf, tab.theta[b], tab.phi[b],
+             src.weights[b], trial_traces(tab.traces, b), trial_traces(tab.phi_traces, b),
+             tab.initial_potential[b:b + 1], use_ppr, ppr_decay, ct, tab, draws, max_episodes, steps_out, returns_out)
+
+
+@leaf
+def _advance(b, env, trial, lp, shaping, src, sc, buf, w, pw, w_src, trb, ptrb, pot0, use_ppr, ppr_decay, ct, tab,
+             draws, max_episodes, steps_out, returns_out):
+    """The steps of trial ``b`` over its rows ``cursor[b]:T``, compiled without reference counting: every record
+    field read per step (an env's dozens of arrays) is then free."""
     n_rows = draws.shape[0]
     c = ct.cursor[b]
     ep = ct.episodes[b]
-    if c >= n_rows or ep >= max_episodes:
-        return
-    n_actions = tab.theta.shape[1]
     dynamic = shaping.mode == SHAPING_DYNAMIC
     static = shaping.mode == SHAPING_STATIC
     standard = lp.episode_end == EPISODE_END_STANDARD
-    trial = open_trial(env, b)
-    x = np.empty(n_active(env), np.int64)
-    x_next = np.empty_like(x)
-    q_next = np.empty(n_actions)
-    q_sel = np.empty(n_actions)
-    pot = np.empty(n_actions)
-    r_s = np.empty(n_actions)
-    r_n = np.empty(n_actions)
-    sc = source_scratch(src)
-    w_src = src.weights[b]
-    w = tab.theta[b]
-    pw = tab.phi[b]
-    trb = trial_traces(tab.traces, b)
-    ptrb = trial_traces(tab.phi_traces, b)
+    x, x_next, q_next, q_sel, pot, r_s, r_n = buf
     a = ct.action[b]
     tb = ct.t[b]
     rb = ct.ret[b]
@@ -160,7 +174,7 @@ def _run_trial(b, env, lp, shaping, src, use_ppr, ppr_decay, ct, tab, draws, max
         done = term or tb >= env.cap
         cont = 0.0 if term and standard else 1.0
         features(env, trial, x_next)
-        a_next = _choose(b, env, trial, x_next, q_next, q_sel, pot, lp, shaping, src, sc, use_ppr, ps, tab, trb,
+        a_next = _choose(env, trial, x_next, q_next, q_sel, pot, w, pw, w_src, lp, shaping, src, sc, use_ppr, ps, trb,
                          ptrb, u[NEXT])
         greedy = q_next[a_next] == max_value(q_next)
         obs = previous_observation(env, trial, x)
@@ -170,10 +184,12 @@ def _run_trial(b, env, lp, shaping, src, use_ppr, ppr_decay, ct, tab, draws, max
         if static:
             r_pi_all(src, w_src, obs_next, sc, r_n)
         elif shaping.mode == SHAPING_STATE:
-            r_s[:] = _state_potential(shaping, obs)
-            r_n[:] = _state_potential(shaping, obs_next)
+            p_s, p_n = _state_potential(shaping, obs), _state_potential(shaping, obs_next)
+            for k in range(r_s.shape[0]):
+                r_s[k] = p_s
+                r_n[k] = p_n
         shape_and_update(w, pw, trb, ptrb, x, a, x_next, a_next, r, cont, done, tb == 1, greedy, q_next, r_s, r_n,
-                         tab.initial_potential[b:b + 1], shaping.mode, shaping.beta, lp)
+                         pot0, shaping.mode, shaping.beta, lp)
         rb += r
         if done:
             steps_out[b, ep] = tb
@@ -185,8 +201,8 @@ def _run_trial(b, env, lp, shaping, src, use_ppr, ppr_decay, ct, tab, draws, max
                 ps *= ppr_decay
             reset(env, trial, b)
             features(env, trial, x_next)
-            a_next = _choose(b, env, trial, x_next, q_next, q_sel, pot, lp, shaping, src, sc, use_ppr, ps, tab, trb,
-                             ptrb, u[RESET])
+            a_next = _choose(env, trial, x_next, q_next, q_sel, pot, w, pw, w_src, lp, shaping, src, sc, use_ppr, ps,
+                             trb, ptrb, u[RESET])
         x, x_next = x_next, x
         a = a_next
         c += 1
@@ -220,5 +236,6 @@ def initial_action_kernel(env, lp, shaping, src, use_ppr, ct, tab, draws):
     for b in range(ct.action.shape[0]):
         trial = open_trial(env, b)
         features(env, trial, x)
-        ct.action[b] = _choose(b, env, trial, x, q, q_sel, pot, lp, shaping, src, sc, use_ppr, tab.psi[b], tab,
-                               trial_traces(tab.traces, b), trial_traces(tab.phi_traces, b), draws[b])
+        ct.action[b] = _choose(env, trial, x, q, q_sel, pot, tab.theta[b], tab.phi[b], src.weights[b], lp, shaping,
+                               src, sc, use_ppr, tab.psi[b], trial_traces(tab.traces, b),
+                               trial_traces(tab.phi_traces, b), draws[b])

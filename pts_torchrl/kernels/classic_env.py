@@ -59,13 +59,15 @@ def _features(env, trial, x):
 
 @implements(env_kernel.step, ClassicEnv)
 def _step(env, trial, a):
-    trial.previous[:] = trial.state
+    for j in range(trial.state.shape[0]):  # element by element: the loop runs without reference counting
+        trial.previous[j] = trial.state[j]
     return env_step(env.kind, trial.state, a, env.params)
 
 
 @implements(env_kernel.reset, ClassicEnv)
 def _reset(env, trial, b):
-    trial.state[:] = env.start[b]
+    for j in range(trial.state.shape[0]):
+        trial.state[j] = env.start[b, j]
 
 
 @implements(env_kernel.observation, ClassicEnv)

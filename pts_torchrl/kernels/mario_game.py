@@ -144,17 +144,24 @@ def _row(ms, b):
                        ms.tick[b:b + 1], ms.points[b:b + 1], ms.cells[b:b + 1])
 
 
-@nb.njit(cache=CACHE)
+@leaf
+def _copy_row(dst, src):
+    """Row 0 of the 2-D ``dst`` set to row 0 of ``src``, element by element (no view: callable without NRT)."""
+    for j in range(dst.shape[1]):
+        dst[0, j] = src[0, j]
+
+
+@leaf
 def _reset(row, ini):
     """Row 0 of ``row`` set to row 0 of ``ini`` (the level's start)."""
-    row.x[0, :] = ini.x[0, :]
-    row.y[0, :] = ini.y[0, :]
-    row.xa[0, :] = ini.xa[0, :]
-    row.ya[0, :] = ini.ya[0, :]
-    row.facing[0, :] = ini.facing[0, :]
-    row.alive[0, :] = ini.alive[0, :]
-    row.awake[0, :] = ini.awake[0, :]
-    row.on_ground[0, :] = ini.on_ground[0, :]
+    _copy_row(row.x, ini.x)
+    _copy_row(row.y, ini.y)
+    _copy_row(row.xa, ini.xa)
+    _copy_row(row.ya, ini.ya)
+    _copy_row(row.facing, ini.facing)
+    _copy_row(row.alive, ini.alive)
+    _copy_row(row.awake, ini.awake)
+    _copy_row(row.on_ground, ini.on_ground)
     row.mode[0] = ini.mode[0]
     row.jump_time[0] = ini.jump_time[0]
     row.invulnerable[0] = ini.invulnerable[0]
@@ -162,7 +169,7 @@ def _reset(row, ini):
     row.can_shoot[0] = ini.can_shoot[0]
     row.tick[0] = ini.tick[0]
     row.points[0] = ini.points[0]
-    row.cells[0, :] = ini.cells[0, :]
+    _copy_row(row.cells, ini.cells)
 
 
 @leaf
