@@ -40,7 +40,9 @@ from pts_torchrl.facts.draw_slots import NEXT, RESET
 from pts_torchrl.kernels._jit import inlined_leaf, leaf
 from pts_torchrl.kernels._numba_cache import CACHE
 from pts_torchrl.kernels.behaviour import behave, max_value, r_pi_all
-from pts_torchrl.kernels.env_kernel import features, n_active, observation, open_trial, previous_observation, reset, step
+from pts_torchrl.kernels.env_kernel import (
+    features, n_active, observation, observation_size, open_trial, previous_observation, reset, step,
+)
 from pts_torchrl.kernels.sources import source_scratch
 from pts_torchrl.kernels.step import (
     EPISODE_END_STANDARD, SHAPING_DYNAMIC, SHAPING_STATE, SHAPING_STATIC, shape_and_update, shares_phi_traces,
@@ -113,11 +115,10 @@ def _state_potential(shaping, obs):
 
 
 @inlined_leaf
-def _choose(env, trial, x, q, q_sel, pot, w, pw, w_src, lp, shaping, src, sc, use_ppr, ps, trb, ptrb, u):
-    """``a = behaviour(Q(x, .), s, u)`` for the trial's current state ``s`` with features ``x`` (the trial's tables
-    ``w``, ``pw``, ``w_src`` passed as views made once: a view made per step costs its reference counting);
-    ``q`` keeps ``Q(x, .)``."""
-    obs = observation(env, trial, x)
+def _choose(obs, x, q, q_sel, pot, w, pw, w_src, lp, shaping, src, sc, use_ppr, ps, trb, ptrb, u):
+    """``a = behaviour(Q(x, .), s, u)`` for the trial's current state ``s`` with features ``x`` and observation
+    ``obs`` (the trial's tables ``w``, ``pw``, ``w_src`` passed as views made once: a view made per step costs its
+    reference counting); ``q`` keeps ``Q(x, .)``."""
     values(trb, w, 0, x, trb.clock[NOW], q)
     _selection(q, pot, obs, x, pw, trb, ptrb, shaping, lp, src, w_src, sc, q_sel)
     return behave(q_sel, obs, u, lp.epsilon, use_ppr, ps, src, w_src, sc)
@@ -134,6 +135,8 @@ class Scratch(NamedTuple):
     pot: np.ndarray
     r_s: np.ndarray
     r_n: np.ndarray
+    obs: np.ndarray  # [observation_size] float64: the observation of s'
+    obs_prev: np.ndarray  # of s
 
 
 @nb.njit(cache=CACHE)
@@ -144,7 +147,8 @@ def _run_trial(b, env, lp, shaping, src, use_ppr, ppr_decay, ct, tab, draws, max
     n_actions = tab.theta.shape[1]
     x = np.empty(n_active(env), np.int64)
     buf = Scratch(x, np.empty_like(x), np.empty(n_actions), np.empty(n_actions), np.empty(n_actions),
-                  np.empty(n_actions), np.empty(n_actions))
+                  np.empty(n_actions), np.empty(n_actions), np.empty(observation_size(env)),
+                  np.empty(observation_size(env)))
     _advance(b, env, open_trial(env, b), lp, shaping, src, source_scratch(src), buf, tab.theta[b], tab.phi[b],
              src.weights[b], trial_traces(tab.traces, b), trial_traces(tab.phi_traces, b),
              tab.initial_potential[b:b + 1], use_ppr, ppr_decay, ct, tab, draws, max_episodes, steps_out, returns_out)
@@ -161,7 +165,7 @@ def _advance(b, env, trial, lp, shaping, src, sc, buf, w, pw, w_src, trb, ptrb, 
     dynamic = shaping.mode == SHAPING_DYNAMIC
     static = shaping.mode == SHAPING_STATIC
     standard = lp.episode_end == EPISODE_END_STANDARD
-    x, x_next, q_next, q_sel, pot, r_s, r_n = buf
+    x, x_next, q_next, q_sel, pot, r_s, r_n, obs_buf, prev_buf = buf
     a = ct.action[b]
     tb = ct.t[b]
     rb = ct.ret[b]
@@ -174,11 +178,11 @@ def _advance(b, env, trial, lp, shaping, src, sc, buf, w, pw, w_src, trb, ptrb, 
         done = term or tb >= env.cap
         cont = 0.0 if term and standard else 1.0
         features(env, trial, x_next)
-        a_next = _choose(env, trial, x_next, q_next, q_sel, pot, w, pw, w_src, lp, shaping, src, sc, use_ppr, ps, trb,
+        obs_next = observation(env, trial, x_next, obs_buf)
+        a_next = _choose(obs_next, x_next, q_next, q_sel, pot, w, pw, w_src, lp, shaping, src, sc, use_ppr, ps, trb,
                          ptrb, u[NEXT])
         greedy = q_next[a_next] == max_value(q_next)
-        obs = previous_observation(env, trial, x)
-        obs_next = observation(env, trial, x_next)
+        obs = previous_observation(env, trial, x, prev_buf)
         if dynamic or static:
             r_pi_all(src, w_src, obs, sc, r_s)
         if static:
@@ -201,8 +205,8 @@ def _advance(b, env, trial, lp, shaping, src, sc, buf, w, pw, w_src, trb, ptrb, 
                 ps *= ppr_decay
             reset(env, trial, b)
             features(env, trial, x_next)
-            a_next = _choose(env, trial, x_next, q_next, q_sel, pot, w, pw, w_src, lp, shaping, src, sc, use_ppr, ps,
-                             trb, ptrb, u[RESET])
+            a_next = _choose(observation(env, trial, x_next, obs_buf), x_next, q_next, q_sel, pot, w, pw, w_src, lp,
+                             shaping, src, sc, use_ppr, ps, trb, ptrb, u[RESET])
         x, x_next = x_next, x
         a = a_next
         c += 1
@@ -232,10 +236,11 @@ def initial_action_kernel(env, lp, shaping, src, use_ppr, ct, tab, draws):
     q = np.empty(n_actions)
     q_sel = np.empty(n_actions)
     pot = np.empty(n_actions)
+    obs = np.empty(observation_size(env))
     sc = source_scratch(src)
     for b in range(ct.action.shape[0]):
         trial = open_trial(env, b)
         features(env, trial, x)
-        ct.action[b] = _choose(env, trial, x, q, q_sel, pot, tab.theta[b], tab.phi[b], src.weights[b], lp, shaping,
-                               src, sc, use_ppr, tab.psi[b], trial_traces(tab.traces, b),
+        ct.action[b] = _choose(observation(env, trial, x, obs), x, q, q_sel, pot, tab.theta[b], tab.phi[b],
+                               src.weights[b], lp, shaping, src, sc, use_ppr, tab.psi[b], trial_traces(tab.traces, b),
                                trial_traces(tab.phi_traces, b), draws[b])

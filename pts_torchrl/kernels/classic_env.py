@@ -70,14 +70,23 @@ def _reset(env, trial, b):
         trial.state[j] = env.start[b, j]
 
 
+@implements(env_kernel.observation_size, ClassicEnv)
+def _observation_size(env):
+    return env.state.shape[1]
+
+
 @implements(env_kernel.observation, ClassicEnv)
-def _observation(env, trial, x):
-    return trial.state
+def _observation(env, trial, x, out):
+    for j in range(out.shape[0]):
+        out[j] = trial.state[j]
+    return out
 
 
 @implements(env_kernel.previous_observation, ClassicEnv)
-def _previous_observation(env, trial, x):
-    return trial.previous
+def _previous_observation(env, trial, x, out):
+    for j in range(out.shape[0]):
+        out[j] = trial.previous[j]
+    return out
 
 
 def start_states(env: EnvName, batch: int, offsets: np.ndarray | None = None) -> np.ndarray:

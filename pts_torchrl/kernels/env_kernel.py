@@ -40,12 +40,18 @@ def reset(env, trial, b):
 
 
 @protocol
-def observation(env, trial, x):
-    """What a source policy and a state potential read of the current state, given its features ``x``: the state
-    vector, or the tabular index."""
+def observation_size(env):
+    """The length of an :func:`observation` (the state dimension; 1 for a tabular index)."""
 
 
 @protocol
-def previous_observation(env, trial, x):
+def observation(env, trial, x, out):
+    """Write what a source policy and a state potential read of the current state (given its features ``x``) into
+    ``out`` float64 and return ``out``: the state vector, or the tabular index. Written into a buffer the loop owns,
+    so the loop (compiled without reference counting) returns only its own arguments."""
+
+
+@protocol
+def previous_observation(env, trial, x, out):
     """:func:`observation` of the state before the last :func:`step`, given that state's features ``x``."""
 

@@ -70,14 +70,21 @@ def _reset_copy(env, trial, b):
     _reset(trial.row, env.initial)
 
 
+@implements(env_kernel.observation_size, MarioEnv)
+def _observation_size(env):
+    return 1
+
+
 @implements(env_kernel.observation, MarioEnv)
-def _observation(env, trial, x):
-    return x
+def _observation(env, trial, x, out):
+    out[0] = x[0]
+    return out
 
 
 @implements(env_kernel.previous_observation, MarioEnv)
-def _previous_observation(env, trial, x):
-    return x
+def _previous_observation(env, trial, x, out):
+    out[0] = x[0]
+    return out
 
 
 def source_state_map() -> np.ndarray:

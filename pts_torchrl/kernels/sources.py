@@ -91,5 +91,5 @@ def _tabular_scratch(src):
 
 @implements(source_values, TabularSource)
 def _tabular_values(src, w_src, obs, alt, sc):
-    sc.x_src[0] = src.state_map[obs[0]]
+    sc.x_src[0] = src.state_map[np.int64(obs[0])]  # the tabular index, exact in float64
     linear_values(w_src, sc.x_src, sc.q_src)
