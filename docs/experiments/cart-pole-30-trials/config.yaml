@@ -38,6 +38,8 @@ source:
     lmbda: 0.95
     initial_value: 0.0
     trace_threshold: 0.001
+    episode_end: standard
+    traces: replacing
   shaping:
     kind: cart_pole_angle
     scale: 100.0
@@ -72,6 +74,8 @@ target:
     lmbda: 0.95
     initial_value: 0.0
     trace_threshold: 0.001
+    episode_end: standard
+    traces: replacing
   shaping:
     kind: none
     scale: 1.0
@@ -96,3 +100,9 @@ transfer:
   initial_value_overrides:
     ppr: -1.0
     pts+ppr: -1.0
+  sources: []
+  combine:
+    rule: mean
+    vote: majority
+    library: prq
+    tau_step: 0.05

@@ -34,6 +34,8 @@ source:
     lmbda: 0.95
     initial_value: -250.0
     trace_threshold: 0.001
+    episode_end: standard
+    traces: replacing
   shaping:
     kind: none
     scale: 1.0
@@ -68,6 +70,8 @@ target:
     lmbda: 0.95
     initial_value: -250.0
     trace_threshold: 0.001
+    episode_end: standard
+    traces: replacing
   shaping:
     kind: none
     scale: 1.0
@@ -90,3 +94,9 @@ transfer:
     psi: 1.0
     decay: 0.99
   initial_value_overrides: {}
+  sources: []
+  combine:
+    rule: mean
+    vote: majority
+    library: prq
+    tau_step: 0.05
