@@ -35,6 +35,8 @@ source:
     lmbda: 0.5
     initial_value: 0.0
     trace_threshold: 0.001
+    episode_end: standard
+    traces: replacing
   shaping:
     kind: none
     scale: 1.0
@@ -66,6 +68,8 @@ target:
     lmbda: 0.5
     initial_value: 0.0
     trace_threshold: 0.001
+    episode_end: standard
+    traces: replacing
   shaping:
     kind: none
     scale: 1.0
@@ -88,3 +92,9 @@ transfer:
     psi: 1.0
     decay: 0.95
   initial_value_overrides: {}
+  sources: []
+  combine:
+    rule: mean
+    vote: majority
+    library: prq
+    tau_step: 0.05
