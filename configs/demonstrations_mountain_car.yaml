@@ -8,7 +8,7 @@ seed: 0
 trials: 100
 checkpoint_every_s: 600        # wall-clock seconds between checkpoints; 0 = never
 engine:
-  backend: torch               # several sources run on the torch path
+  backend: fused               # fused | torch
   chunk_steps: 1024            # T of the uniform-draw chunks torch.rand((T, B, 2, 6))
   dtype: float64               # float32 | float64
   device: cpu                  # cpu | cuda | cuda:N

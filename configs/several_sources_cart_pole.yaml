@@ -6,9 +6,9 @@ seed: 0
 trials: 100
 checkpoint_every_s: 600
 engine:
-  backend: torch               # several sources run on the torch path
+  backend: fused               # fused | torch; the ensemble rule runs on the torch path
   chunk_steps: 1024
-  dtype: float32               # float32 | float64; float32 keeps Heavy CP at B = 100 under 3 GB (32 x 11^4 features: Q, Phi and the source table are 375 MB each)
+  dtype: float64               # float32 | float64 (the ensemble profile: float32, 32 x 11^4 features per table)
   device: cpu
 
 source:                        # standard Cart Pole, Q(lambda) + static shaping
@@ -76,5 +76,5 @@ transfer:
 profile: mean
 profiles:
   mean: {trials: 30}
-  majority: {trials: 30, transfer.combine.rule: ensemble, transfer.methods: [pts]}
+  majority: {trials: 30, engine.backend: torch, engine.dtype: float32, transfer.combine.rule: ensemble, transfer.methods: [pts]}
   bad-source: {trials: 30, transfer.sources: [{kind: task, episodes: 5}, {kind: random, seed: 1}, {kind: task, episodes: 100}]}

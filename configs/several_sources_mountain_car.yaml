@@ -7,7 +7,7 @@ seed: 0
 trials: 100
 checkpoint_every_s: 600        # wall-clock seconds between checkpoints; 0 = never
 engine:
-  backend: torch               # several sources run on the torch path
+  backend: fused               # fused | torch; the ensemble rule runs on the torch path
   chunk_steps: 1024            # T of the uniform-draw chunks torch.rand((T, B, 2, 6))
   dtype: float64               # float32 | float64
   device: cpu                  # cpu | cuda | cuda:N
@@ -73,6 +73,6 @@ transfer:
 profile: mean
 profiles:
   mean: {trials: 30}
-  majority: {trials: 30, transfer.combine.rule: ensemble, transfer.combine.vote: majority, transfer.methods: [pts]}
-  rank: {trials: 30, transfer.combine.rule: ensemble, transfer.combine.vote: rank, transfer.methods: [pts]}
-  sum: {trials: 30, transfer.combine.rule: ensemble, transfer.combine.vote: sum, transfer.methods: [pts]}
+  majority: {trials: 30, engine.backend: torch, transfer.combine.rule: ensemble, transfer.combine.vote: majority, transfer.methods: [pts]}
+  rank: {trials: 30, engine.backend: torch, transfer.combine.rule: ensemble, transfer.combine.vote: rank, transfer.methods: [pts]}
+  sum: {trials: 30, engine.backend: torch, transfer.combine.rule: ensemble, transfer.combine.vote: sum, transfer.methods: [pts]}

@@ -88,6 +88,22 @@ _SOURCE_KEYS = {"task": ("episodes",), "artifact": ("path", "trial"), "demonstra
 """The keys of a ``transfer.sources`` entry each kind takes (``mapping`` is every kind's)."""
 
 
+def check_fused_sources(ctx: Any, cfg: ExperimentConfig) -> None:
+    """What the fused engine runs of ``transfer.sources``: task, random and demonstrations entries, combined by
+    ``mean`` (one Phi on the mean R_pi; PPR's library), on tile-coded classic control."""
+    transfer = cfg.transfer
+    if len(transfer.sources) == 1 and transfer.sources[0].kind == "task":
+        return
+    for i, entry in enumerate(transfer.sources):
+        if entry.kind == "artifact":
+            raise ctx.error(f"transfer.sources[{i}]", "artifact sources need engine.backend: torch")
+    if cfg.target.env.name == "mario":
+        raise ctx.error("transfer.sources", "several sources on Mario need engine.backend: torch")
+    if len(transfer.sources) > 1 and transfer.combine.rule == "ensemble":
+        raise ctx.error("transfer.combine.rule", "'ensemble' (one Q and one Phi per source) needs "
+                                                 "engine.backend: torch; 'mean' runs on the fused engine")
+
+
 def check_sources(ctx: Any, cfg: ExperimentConfig) -> None:
     """``transfer.sources`` and ``transfer.combine``: each entry's keys, files and mapping; what the engines run."""
     transfer, pair = cfg.transfer, (cfg.source.env.name, cfg.target.env.name)
@@ -109,11 +125,8 @@ def check_sources(ctx: Any, cfg: ExperimentConfig) -> None:
             raise ctx.error(f"{key}.episodes", f"must lie in [1, source.episodes = {cfg.source.episodes}], got "
                                                f"{entry.episodes}")
         check_mapping(ctx, f"{key}.mapping", entry.mapping or transfer.mapping, pair)
-    if cfg.engine.backend == "fused" and transfer.sources and not (
-            len(transfer.sources) == 1 and transfer.sources[0].kind == "task"
-            and transfer.sources[0].mapping in (None, transfer.mapping)):
-        raise ctx.error("transfer.sources", "several sources, and sources other than the source task, need "
-                                            "engine.backend: torch")
+    if cfg.engine.backend == "fused" and transfer.sources:
+        check_fused_sources(ctx, cfg)
     if len(transfer.sources) > 1 and transfer.combine.rule == "ensemble":
         if cfg.target.learner.episode_end != "standard":
             raise ctx.error("transfer.combine.rule", "'ensemble' runs target.learner.episode_end: standard")

@@ -8,9 +8,10 @@ import numpy as np
 import torch
 
 from pts_torchrl.envs.registry import FUSED_KERNELS
-from pts_torchrl.kernels import AgentOptions, FusedAgent, make_tiles
+from pts_torchrl.kernels import AgentOptions, FusedAgent, SourceSet, make_tiles, source_set
 from pts_torchrl.modules.mappings import kernel_mapping
 from pts_torchrl.experiments.agent_spec import AgentSpec
+from pts_torchrl.experiments.several_sources import demonstration_policy, library_draws
 from pts_torchrl.trainers.draws import DrawStream
 from pts_torchrl.experiments.factories import make_env, make_mapping as make_torch_mapping
 
@@ -106,6 +107,28 @@ def agent_options(agent: AgentSpec, cap: int | None) -> AgentOptions:
         ppr_decay=None if agent.ppr is None else agent.ppr.decay, episode_end=agent.episode_end, cap=cap)
 
 
+def fused_sources(agent: AgentSpec, n_actions: int) -> SourceSet:
+    """The fused engine's record of several sources (``combine.rule: mean``; task, random and demonstrations
+    entries): each entry's weights or demonstrated frequency, its mapping's tables, PPR's library and its draws."""
+    if len(agent.sources.entries) > 1 and agent.combine.rule != "mean":
+        raise ValueError(f"combine.rule {agent.combine.rule!r} needs engine.backend=torch; the fused engine runs 'mean'")
+    n_dims = len(agent.source_features.ranges)
+    weights, frequency, mappings = [], [], []
+    for entry, w in zip(agent.sources.entries, agent.sources.weights):
+        if entry.kind == "demonstrations":
+            table = demonstration_policy(agent, entry.path).frequency.T.numpy()
+            w = np.broadcast_to(table, (agent.trials, *table.shape))
+        elif w is None:
+            raise ValueError(f"{entry.kind} sources need engine.backend=torch")
+        else:
+            w = w.numpy()
+        weights.append(w)
+        frequency.append(entry.kind == "demonstrations")
+        mappings.append(kernel_mapping(make_torch_mapping(entry.mapping or agent.mapping, n_actions), n_dims))
+    return source_set(weights, frequency, _tiles(agent.source_features), mappings, agent.combine.library,
+                      agent.combine.tau_step, library_draws(agent).numpy())
+
+
 class FusedRun(ChunkedFusedRun):
     """The same run as :class:`~pts_torchrl.experiments.runs.TorchRun`, computed by the fused kernels."""
 
@@ -117,7 +140,9 @@ class FusedRun(ChunkedFusedRun):
             raise ValueError("the fused engine runs fixed starts only; use engine.backend=torch for start: uniform")
         env = make_env(agent.env, agent.trials, agent.env_seeds, torch.float64)
         source = {}
-        if agent.uses_source:
+        if agent.sources is not None:
+            source = dict(sources=fused_sources(agent, env.n_actions))
+        elif agent.uses_source:
             n_dims = len(agent.source_features.ranges)
             mapping = kernel_mapping(make_torch_mapping(agent.mapping, env.n_actions), n_dims)
             source = dict(source_weights=np.ascontiguousarray(agent.source_weights.numpy()),

@@ -80,13 +80,24 @@ def source_inputs(cfg: ExperimentConfig, transferred: int,
     return SourceInputs(entries, tuple(weights), cfg.source.env.name)
 
 
+def library_draws(agent: AgentSpec) -> torch.Tensor:
+    """PPR's uniforms of the library's per-episode choice ``[B, E + 1]``, one stream per trial."""
+    return torch.stack([torch.rand(agent.episodes + 1, dtype=torch.float64, generator=torch.Generator().manual_seed(s))
+                        for s in trial_seeds(agent.seed, agent.first_trial, agent.trials, LIBRARY_STREAM)])
+
+
+def demonstration_policy(agent: AgentSpec, path: str, device: torch.device | str = "cpu") -> DemonstrationPolicy:
+    """A ``demonstrations`` entry's policy over the source task's features."""
+    return DemonstrationPolicy.from_file(make_encoder(agent.source_features, device), path,
+                                         expected_env=agent.sources.source_env)
+
+
 def _source_policy(agent: AgentSpec, entry: SourceConfig, weights: torch.Tensor | None, device: torch.device):
     if weights is not None:
         return make_source_policy(agent.source_features, weights.to(device))
     if entry.kind == "artifact":
         return artifact_source_policy(entry.path, entry.trial or 0, expected_env=agent.sources.source_env).to(device)
-    return DemonstrationPolicy.from_file(make_encoder(agent.source_features, device), entry.path,
-                                         expected_env=agent.sources.source_env)
+    return demonstration_policy(agent, entry.path, device)
 
 
 def several_source_agent(agent: AgentSpec, n_actions: int, q: nn.Module, learner: nn.Module,
@@ -107,11 +118,8 @@ def several_source_agent(agent: AgentSpec, n_actions: int, q: nn.Module, learner
         if len(pairs) == 1:
             behaviour = PolicyReuse(*pairs[0], agent.trials, epsilon, agent.ppr.psi, agent.ppr.decay, device=device)
         else:
-            draws = torch.stack([torch.rand(agent.episodes + 1, dtype=torch.float64,
-                                            generator=torch.Generator().manual_seed(s))
-                                 for s in trial_seeds(agent.seed, agent.first_trial, agent.trials, LIBRARY_STREAM)])
             behaviour = PolicyLibraryReuse(pairs, agent.trials, epsilon, agent.ppr.psi, agent.ppr.decay,
-                                           selection_draws=draws, library=combine.library,
+                                           selection_draws=library_draws(agent), library=combine.library,
                                            tau_step=combine.tau_step, device=device)
     if agent.shaping not in ("dynamic", "static"):
         return q, learner, behaviour, shaping

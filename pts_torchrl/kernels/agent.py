@@ -17,7 +17,8 @@ agent-step contract of docs/architecture.md over its rows of the draws chunk:
    ``q'[a']`` (SARSA(lambda), Rummery & Niranjan 1994); replacing traces (Singh & Sutton 1996);
    ``theta += alpha delta e``; cut if ``done`` or (Watkins and not greedy), else decay by ``gamma lambda``.
 6. Metrics: steps and environment return per episode.
-7. If done: ``psi *= decay``, reset to the copy's start, ``a' = behaviour(Q(x0, .), s0, u[1])``.
+7. If done: ``psi *= decay`` (several sources: the ended episode's return folded into its source's gain, the
+   next episode's source chosen), reset to the copy's start, ``a' = behaviour(Q(x0, .), s0, u[1])``.
 
 Under the authors' ending (``LearnerParams.episode_end``, docs/authors_code.md) ``c = 1`` on every step,
 the cap ends an episode as a failure does, step 5 ends with :func:`~pts_torchrl.kernels.step.authors_episode_end`
@@ -43,7 +44,7 @@ from pts_torchrl.kernels.behaviour import behave, max_value, r_pi_all
 from pts_torchrl.kernels.env_kernel import (
     features, n_active, observation, observation_size, open_trial, previous_observation, reset, step,
 )
-from pts_torchrl.kernels.sources import source_scratch
+from pts_torchrl.kernels.sources import library_choose, library_record, source_scratch
 from pts_torchrl.kernels.step import (
     EPISODE_END_STANDARD, SHAPING_DYNAMIC, SHAPING_STATE, SHAPING_STATIC, shape_and_update, shares_phi_traces,
 )
@@ -77,6 +78,7 @@ class Tables(NamedTuple):
     phi_traces: object  # the same kind: Phi's own, or a stand-in
     psi: np.ndarray  # [B] float64, PPR reuse probability
     initial_potential: np.ndarray  # [B] float64 (authors' ending)
+    library: object  # LibraryState: PPR's choice among several sources
 
 
 class Counters(NamedTuple):
@@ -149,8 +151,8 @@ def _run_trial(b, env, lp, shaping, src, use_ppr, ppr_decay, ct, tab, draws, max
     buf = Scratch(x, np.empty_like(x), np.empty(n_actions), np.empty(n_actions), np.empty(n_actions),
                   np.empty(n_actions), np.empty(n_actions), np.empty(observation_size(env)),
                   np.empty(observation_size(env)))
-    _advance(b, env, open_trial(env, b), lp, shaping, src, source_scratch(src), buf, tab.theta[b], tab.phi[b],
-             src.weights[b], trial_traces(tab.traces, b), trial_traces(tab.phi_traces, b),
+    _advance(b, env, open_trial(env, b), lp, shaping, src, source_scratch(src, tab.library, b), buf, tab.theta[b],
+             tab.phi[b], src.weights[b], trial_traces(tab.traces, b), trial_traces(tab.phi_traces, b),
              tab.initial_potential[b:b + 1], use_ppr, ppr_decay, ct, tab, draws, max_episodes, steps_out, returns_out)
 
 
@@ -199,10 +201,12 @@ def _advance(b, env, trial, lp, shaping, src, sc, buf, w, pw, w_src, trb, ptrb, 
             steps_out[b, ep] = tb
             returns_out[b, ep] = rb
             ep += 1
+            if use_ppr:
+                library_record(src, sc, rb)
+                ps *= ppr_decay
+                library_choose(src, sc, ep)
             tb = 0
             rb = 0.0
-            if use_ppr:
-                ps *= ppr_decay
             reset(env, trial, b)
             features(env, trial, x_next)
             a_next = _choose(observation(env, trial, x_next, obs_buf), x_next, q_next, q_sel, pot, w, pw, w_src, lp,
@@ -228,6 +232,19 @@ def run_trials(first, stop, env, lp, shaping, src, use_ppr, ppr_decay, ct, tab, 
                    returns_out)
 
 
+@leaf
+def _initial_action(b, env, trial, lp, shaping, src, sc, use_ppr, ct, tab, w, pw, w_src, trb, ptrb, draws, x, q, q_sel,
+                    pot, obs):
+    """Trial ``b``'s first action (several sources: its first episode's source chosen first). The scratch ``sc``
+    comes as an argument: numba 0.68 lost loop writes to the arrays of a record made by an inlined call in the
+    same function."""
+    if use_ppr:
+        library_choose(src, sc, ct.episodes[b])
+    features(env, trial, x)
+    ct.action[b] = _choose(observation(env, trial, x, obs), x, q, q_sel, pot, w, pw, w_src, lp, shaping, src, sc,
+                           use_ppr, tab.psi[b], trb, ptrb, draws[b])
+
+
 @nb.njit(cache=CACHE)
 def initial_action_kernel(env, lp, shaping, src, use_ppr, ct, tab, draws):
     """``action[b] = behaviour(Q(x(s_b), .), s_b, draws[b])`` for the current state of every trial."""
@@ -237,10 +254,7 @@ def initial_action_kernel(env, lp, shaping, src, use_ppr, ct, tab, draws):
     q_sel = np.empty(n_actions)
     pot = np.empty(n_actions)
     obs = np.empty(observation_size(env))
-    sc = source_scratch(src)
     for b in range(ct.action.shape[0]):
-        trial = open_trial(env, b)
-        features(env, trial, x)
-        ct.action[b] = _choose(observation(env, trial, x, obs), x, q, q_sel, pot, tab.theta[b], tab.phi[b],
-                               src.weights[b], lp, shaping, src, sc, use_ppr, tab.psi[b], trial_traces(tab.traces, b),
-                               trial_traces(tab.phi_traces, b), draws[b])
+        _initial_action(b, env, open_trial(env, b), lp, shaping, src, source_scratch(src, tab.library, b), use_ppr,
+                        ct, tab, tab.theta[b], tab.phi[b], src.weights[b], trial_traces(tab.traces, b), trial_traces(tab.phi_traces, b),
+                        draws, x, q, q_sel, pot, obs)

@@ -16,8 +16,9 @@ from __future__ import annotations
 
 import math
 
+from pts_torchrl.kernels._dispatch import implements, protocol
 from pts_torchrl.kernels._jit import leaf
-from pts_torchrl.kernels.sources import source_values
+from pts_torchrl.kernels.sources import TabularSource, TiledSource, source_values
 from pts_torchrl.facts.draw_slots import U_ACTION, U_CHI, U_EXPLORE, U_REUSE, U_RHO, U_TIE
 
 
@@ -81,9 +82,18 @@ def pick_in_row(cum, row, u):
     return cum.shape[1] - 1
 
 
-@leaf
+@protocol
 def r_pi_all(src, w_src, obs, sc, out):
     """``out[a] = R_pi(s, a)`` for every target action ``a`` (``obs``: the env kernel's observation of ``s``)."""
+
+
+@protocol
+def ppr_action(src, w_src, obs, u, sc):
+    """The reused action ``rho_A(pi_src(chi_S(s)))`` from draws ``u`` (slots ``u_chi``, ``u_rho``, ``u_tie``)."""
+
+
+def _one_source_r_pi(src, w_src, obs, sc, out):
+    """One source: the mean over its state alternatives of ``pi_src = 1`` on every tied greedy source action."""
     n_alt = src.chi_cum.shape[0]
     q_src = sc.q_src
     for a in range(out.shape[0]):
@@ -98,13 +108,18 @@ def r_pi_all(src, w_src, obs, sc, out):
         out[a] /= n_alt
 
 
-@leaf
-def ppr_action(src, w_src, obs, u, sc):
-    """The reused action ``rho_A(pi_src(chi_S(s)))`` from draws ``u`` (slots ``u_chi``, ``u_rho``, ``u_tie``)."""
+def _one_source_ppr_action(src, w_src, obs, u, sc):
+    """One source: the sampled alternative, the source's tie-broken greedy action, a sampled ``rho_A``."""
     alt = pick_alternative(src.chi_cum, u[U_CHI])
     source_values(src, w_src, obs, alt, sc)
     a_src = greedy_tie(sc.q_src, u[U_TIE])
     return src.rho_a[a_src, pick_in_row(src.rho_cum, a_src, u[U_RHO])]
+
+
+_one_source_r_pi, _one_source_ppr_action = leaf(_one_source_r_pi), leaf(_one_source_ppr_action)
+for _record in (TiledSource, TabularSource):
+    implements(r_pi_all, _record)(_one_source_r_pi)
+    implements(ppr_action, _record)(_one_source_ppr_action)
 
 
 @leaf

@@ -39,6 +39,7 @@ from pts_torchrl.kernels.buffers import allocate_traces, as_draws, check_outputs
 from pts_torchrl.kernels.classic_env import ClassicControl, EnvName, tiled_source
 from pts_torchrl.kernels.mario_env import MarioGame, mario_source
 from pts_torchrl.kernels.mario_game import MarioArrays
+from pts_torchrl.kernels.source_set import LibraryState, SourceSet, library_state
 from pts_torchrl.kernels.sources import TabularSource, TiledSource
 from pts_torchrl.kernels.step import (
     EPISODE_END_STANDARD, SHAPING_DYNAMIC, SHAPING_NONE, SHAPING_STATE, SHAPING_STATIC, episode_end_id,
@@ -70,12 +71,14 @@ class FusedState:
     phi_traces: LazyTraces | AccumulatingTraces  # Phi's own (dynamic PTS with Q(lambda)) or a [B, 1]-feature stand-in
     psi: np.ndarray  # [B] float64, PPR reuse probability
     initial_potential: np.ndarray  # [B] float64, the potential of the episode's first step (authors' ending)
+    library: LibraryState  # PPR's library over several sources ([B, K]; [B, 1] for one source)
 
     def counters(self) -> Counters:
         return Counters(self.action, self.t, self.ret, self.episodes, self.cursor)
 
     def tables(self) -> Tables:
-        return Tables(self.theta, self.traces, self.phi, self.phi_traces, self.psi, self.initial_potential)
+        return Tables(self.theta, self.traces, self.phi, self.phi_traces, self.psi, self.initial_potential,
+                      self.library)
 
 
 @dataclass(frozen=True)
@@ -85,7 +88,7 @@ class FusedAgent:
     env: ClassicControl | MarioGame
     learner: LearnerParams
     shaping: ShapingParams
-    source: TiledSource | TabularSource
+    source: TiledSource | TabularSource | SourceSet
     ppr_decay: float | None
     traces: Traces = "replacing"  # the structure: lazily applied replacing traces, or accumulating ones (eager)
 
@@ -96,6 +99,10 @@ class FusedAgent:
     @property
     def n_actions(self) -> int:
         return self.env.n_actions
+
+    @property
+    def n_sources(self) -> int:
+        return self.source.weights.shape[1] if isinstance(self.source, SourceSet) else 1
 
     @property
     def own_phi_traces(self) -> bool:
@@ -139,13 +146,21 @@ class FusedAgent:
     @classmethod
     def create(cls, env: EnvName, tiles: TileParams, options: AgentOptions, *, batch: int, params=None,
                start: np.ndarray | None = None, source_weights: np.ndarray | None = None,
-               source_tiles: TileParams | None = None, mapping: Mapping | None = None) -> FusedAgent:
+               source_tiles: TileParams | None = None, mapping: Mapping | None = None,
+               sources: SourceSet | None = None) -> FusedAgent:
         """The agent of ``options`` (:class:`~pts_torchrl.facts.agent_options.AgentOptions`: learner, shaping,
         selection, PPR, episode end, cap) on classic-control ``env`` with ``tiles``, for ``batch`` trials. PTS and
         PPR need ``source_weights`` ``[B, A_src, F_src]``, ``source_tiles`` and ``mapping``. ``params``: the env's
         ``*Params`` (default: its defaults; Heavy Cart Pole ``CartPoleParams(pole_mass=1.0)``); ``start`` defaults
-        to ``start_states(env, batch)``, ``options.cap`` to the env's ``EPISODE_CAP``."""
+        to ``start_states(env, batch)``, ``options.cap`` to the env's ``EPISODE_CAP``. Several sources come as one
+        ``sources`` record (:func:`~pts_torchrl.kernels.source_set.source_set`) instead of the three."""
         game = ClassicControl.create(env, tiles, batch, options.cap, params, start)
+        if sources is not None:
+            if source_weights is not None or sources.weights.shape[0] != batch \
+                    or sources.chi_a.shape[1] != game.n_actions:
+                raise ValueError(f"sources must be one SourceSet of [B={batch}] trials and {game.n_actions} target "
+                                 "actions, given without source_weights")
+            return cls._of(game, options, sources)
         source = tiled_source(options.uses_source, game.n_actions, batch, source_weights, source_tiles, mapping)
         return cls._of(game, options, source)
 
@@ -202,6 +217,7 @@ class FusedAgent:
             phi_traces=self._allocate_traces(*phi_layout),
             psi=np.full(b, psi0),
             initial_potential=np.zeros(b),
+            library=library_state(b, self.n_sources),
         )
 
     def initial_action(self, st: FusedState, initial_draws: np.ndarray) -> None:
@@ -250,6 +266,9 @@ class FusedAgent:
             expect(name, getattr(st, name), (b,), np.int64)
         for name in ("ret", "psi", "initial_potential"):
             expect(name, getattr(st, name), (b,), np.float64)
+        for name in ("gain", "uses"):
+            expect(f"library.{name}", getattr(st.library, name), (b, self.n_sources), np.float64)
+        expect("library.choice", st.library.choice, (b,), np.int64)
         if st.theta.shape != (b, a, f) or st.theta.dtype not in (np.float32, np.float64) \
                 or not st.theta.flags.c_contiguous:
             raise ValueError(f"theta must be C-contiguous float32/float64 {(b, a, f)}, got {st.theta.dtype} "

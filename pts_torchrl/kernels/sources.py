@@ -61,8 +61,9 @@ def linear_values(w, x, out):
 
 
 @protocol
-def source_scratch(src):
-    """The per-trial scratch :func:`source_values` writes (``.q_src`` holds the values)."""
+def source_scratch(src, library, b):
+    """Trial ``b``'s scratch of the source functions (``library``: the run's
+    :class:`~pts_torchrl.kernels.source_set.LibraryState`, read by several sources)."""
 
 
 @protocol
@@ -70,8 +71,18 @@ def source_values(src, w_src, obs, alt, sc):
     """``sc.q_src = Q_src(chi_S,alt(obs), .)`` with the trial's source weights ``w_src`` ``[A_src, F_src]``."""
 
 
+@protocol
+def library_choose(src, sc, episode):
+    """PPR's choice of the source that episode ``episode`` of the scratch's trial reuses (several sources)."""
+
+
+@protocol
+def library_record(src, sc, ret):
+    """Fold an ended episode's return ``ret`` into the gain of the source it reused (several sources)."""
+
+
 @implements(source_scratch, TiledSource)
-def _tiled_scratch(src):
+def _tiled_scratch(src, library, b):
     return TiledScratch(np.empty(src.chi_dims.shape[1]), np.empty(src.tiles.n_tilings, np.int64),
                         np.empty(src.weights.shape[1]))
 
@@ -85,7 +96,7 @@ def _tiled_values(src, w_src, obs, alt, sc):
 
 
 @implements(source_scratch, TabularSource)
-def _tabular_scratch(src):
+def _tabular_scratch(src, library, b):
     return TabularScratch(np.empty(1, np.int64), np.empty(src.weights.shape[1]))
 
 
@@ -93,3 +104,15 @@ def _tabular_scratch(src):
 def _tabular_values(src, w_src, obs, alt, sc):
     sc.x_src[0] = src.state_map[np.int64(obs[0])]  # the tabular index, exact in float64
     linear_values(w_src, sc.x_src, sc.q_src)
+
+def _one_source_choose(src, sc, episode):
+    """One source: nothing to choose."""
+
+
+def _one_source_record(src, sc, ret):
+    """One source: nothing to record."""
+
+
+for _record in (TiledSource, TabularSource):
+    implements(library_choose, _record)(_one_source_choose)
+    implements(library_record, _record)(_one_source_record)

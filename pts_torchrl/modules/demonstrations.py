@@ -124,8 +124,12 @@ class DemonstrationPolicy(nn.Module):
         return cls(coder, torch.from_numpy(demos.observations), torch.from_numpy(demos.actions), demos.n_actions)
 
     def action_weights(self, source_observation: torch.Tensor) -> torch.Tensor:
-        """``pi_D(s, .)`` ``[B, A]``."""
-        return self.frequency[self.coder.indices(source_observation)].mean(1)
+        """``pi_D(s, .)`` ``[B, A]``, summed in tiling order (the fused engine's floats)."""
+        rows = self.frequency[self.coder.indices(source_observation)]
+        total = rows[:, 0]
+        for k in range(1, rows.shape[1]):
+            total = total + rows[:, k]
+        return total / rows.shape[1]
 
     def sample(self, source_observation: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         return greedy_action(self.action_weights(source_observation), u)

@@ -1,6 +1,7 @@
 """PPR from a library of sources: which source to reuse, chosen per episode (Fernandez & Veloso 2006, PRQ-Learning)."""
 from __future__ import annotations
 
+import math
 from typing import Literal, Sequence
 
 import torch
@@ -54,10 +55,20 @@ class PolicyLibraryReuse(PolicyReuse):
         self.register_buffer("choice", self._choose())
 
     def probabilities(self) -> torch.Tensor:
-        """``P(k)`` ``[B, K]`` of the next choice: PRQ's softmax of ``tau W``, or uniform."""
+        """``P(k)`` ``[B, K]`` of the next choice: PRQ's softmax of ``tau W``, or uniform.
+
+        The softmax is ``exp(x_k - max x) / sum_j exp(x_j - max x)`` with the C library's ``exp`` (PyTorch's
+        vectorised one differs from it in the last bit) and the sum in source order: the fused engine's floats.
+        """
         if self.library == "uniform":
             return torch.full_like(self.gain, 1.0 / self.gain.shape[1])
-        return torch.softmax(self.tau_step * self.episode[:, None].to(torch.float64) * self.gain, -1)
+        x = self.tau_step * self.episode[:, None].to(torch.float64) * self.gain
+        shifted = (x - x.amax(-1, keepdim=True)).tolist()
+        e = torch.tensor([[math.exp(v) for v in row] for row in shifted], dtype=torch.float64, device=x.device)
+        total = e[:, 0]
+        for k in range(1, e.shape[1]):
+            total = total + e[:, k]
+        return e / total[:, None]
 
     def _choose(self) -> torch.Tensor:
         u = self.selection_draws.gather(1, self.episode.clamp(max=self.selection_draws.shape[1] - 1)[:, None])

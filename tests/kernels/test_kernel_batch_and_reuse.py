@@ -9,7 +9,8 @@ from kernel_reference import q_values, ref_features
 
 from pts_torchrl.kernels import AgentOptions, FusedAgent, make_tiles
 from pts_torchrl.modules.mappings import kernel_mapping
-from pts_torchrl.kernels.behaviour import r_pi_all
+from pts_torchrl.kernels.behaviour import r_pi_all as _r_pi_all
+from pts_torchrl.kernels._jit import leaf
 from pts_torchrl.kernels.sources import TiledScratch, TiledSource
 from pts_torchrl.modules import mountain_car_3d_to_2d
 
@@ -98,6 +99,12 @@ def test_psi_decays_once_per_episode_per_trial():
                        [rng.random((300, 2, 2, 6))], max_ep=100)
     assert st.episodes[1] > 2 * st.episodes[0] > 0
     np.testing.assert_allclose(st.psi, 0.9 ** st.episodes.astype(float), rtol=1e-12)
+
+
+@leaf
+def r_pi_all(src, w_src, obs, sc, out):
+    """The protocol function, called from Python."""
+    _r_pi_all(src, w_src, obs, sc, out)
 
 
 def test_r_pi_takes_values_0_half_1():

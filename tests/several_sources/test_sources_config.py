@@ -28,7 +28,8 @@ def test_two_sources_load():
     (["transfer.sources=[{mapping: identity}]"], r"transfer\.sources\[0\]\.mapping: 'identity' connects the same env"),
     (["transfer.sources=[{epsiodes: 5}]"], r"transfer\.sources\[0\]\.epsiodes: unknown key; did you mean 'episodes'"),
     ([TWO, "transfer.combine.vote=plurality"], r"transfer\.combine\.vote: must be one of 'majority', 'rank', 'sum'"),
-    ([TWO, "engine.backend=fused"], r"transfer\.sources: several sources.* need engine\.backend: torch"),
+    ([TWO, "engine.backend=fused", "transfer.combine.rule=ensemble"],
+     r"transfer\.combine\.rule: 'ensemble' .* needs engine\.backend: torch"),
     ([TWO, "transfer.combine.rule=ensemble", "transfer.pts.corrected_selection=true"], r"corrected_selection: false"),
     ([TWO, "transfer.combine.rule=ensemble", "target.learner.episode_end=authors_code"], r"episode_end: standard"),
 ])
