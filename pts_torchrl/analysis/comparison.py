@@ -14,9 +14,13 @@ questions asked of them::
       PTS mean, 50: [results/several-mc-mean, target-100-pts, 50]
     questions:                                # a is better than / not worse than / the same as b, in a window
       - {a: PTS mean, b: base, test: better, window: area}
+    figures:                                  # optional: file -> the curves it draws (default: all in curves.png)
+      pts.png: [base, PTS mean]
 
 :func:`gather` copies the curves into the folder's ``episodes.csv.gz`` (the label as the method, so the folder
-stands alone); :func:`write_comparison` writes ``stats.csv``, the figure and ``REPORT.md`` from it. The tests are
+stands alone; each results directory's ``config.yaml``, ``runs.json`` and ``versions.json`` into ``runs/``, unless
+it is a sibling of the folder);
+:func:`write_comparison` writes ``stats.csv``, the figure and ``REPORT.md`` from it. The tests are
 the claims' (:mod:`pts_torchrl.analysis.claims`): ``better`` a two-sided Student's t-test significant in the
 stated direction; ``not_worse`` a one-sided Welch test that ``a`` is not worse than ``b`` by the margin (5% of
 ``b``'s mean in the window); ``same`` two one-sided Welch tests (TOST) with that margin. Windows: ``first10``
@@ -43,6 +47,8 @@ __all__ = ["ComparisonSpec", "Question", "answer", "gather", "read_spec", "write
 
 TESTS = ("better", "not_worse", "same")
 SPEC_NAME = "comparison.yaml"
+RUN_FILES = ("config.yaml", "runs.json", "versions.json")
+"""What :func:`gather` copies from each results directory into ``runs/<its name>/``: settings, seeds, versions."""
 
 
 @dataclass(frozen=True)
@@ -62,14 +68,16 @@ class ComparisonSpec:
     higher_is_better: bool
     curves: dict[str, tuple]  # label -> (results directory, run name[, episodes kept])
     questions: tuple[Question, ...]
+    figures: dict[str, tuple[str, ...]]
     smoothing: int = 10
+    notes: str = ""
 
 
 def read_spec(path: str | Path) -> ComparisonSpec:
     """A comparison spec (the module docstring's YAML); a wrong key, curve or test names the fix."""
     path = Path(path)
     raw = yaml.safe_load(path.read_text())
-    known = {"title", "metric", "higher_is_better", "curves", "questions", "smoothing", "notes"}
+    known = {"title", "metric", "higher_is_better", "curves", "questions", "figures", "smoothing", "notes"}
     if not isinstance(raw, dict) or set(raw) - known or not {"title", "curves", "questions"} <= set(raw):
         raise ValueError(f"{path}: a comparison spec has keys {sorted(known)} (title, curves and questions needed)")
     curves = {str(label): tuple(entry) for label, entry in raw["curves"].items()}
@@ -84,8 +92,12 @@ def read_spec(path: str | Path) -> ComparisonSpec:
         if {question.a, question.b} - set(curves):
             raise ValueError(f"{path}: questions[{i}] names a curve not in curves: {question.a!r} / {question.b!r}")
         questions.append(question)
+    figures = {str(name): tuple(labels) for name, labels in (raw.get("figures") or {"curves.png": list(curves)}).items()}
+    for name, labels in figures.items():
+        if set(labels) - set(curves) or not name.endswith(".png"):
+            raise ValueError(f"{path}: figures.{name}: a .png of curves named in curves, got {list(labels)}")
     return ComparisonSpec(raw["title"], raw.get("metric", "steps"), bool(raw.get("higher_is_better", False)),
-                          curves, tuple(questions), int(raw.get("smoothing", 10)))
+                          curves, tuple(questions), figures, int(raw.get("smoothing", 10)), raw.get("notes", ""))
 
 
 def _run_key(run: str) -> tuple[str, int, str]:
@@ -112,16 +124,29 @@ def gather(spec_path: str | Path, out: str | Path) -> Path:
             raise ValueError(f"curve {label!r}: {directory} holds no run {run}")
         for i in np.flatnonzero(mask):
             row = table.row(int(i))
-            rows.append(EpisodeRow("comparison", "target", 0, label, row.trial, row.episode, row.steps, row.return_))
+            rows.append(EpisodeRow("comparison", row.phase, row.source_episodes, label, row.trial, row.episode,
+                                   row.steps, row.return_))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    for directory in sorted({entry[0] for entry in spec.curves.values()}):  # settings and seeds beside the curves
+        if Path(directory).resolve().parent == out.resolve().parent:
+            continue  # a sibling folder (docs/experiments/...) keeps its own
+        (out / "runs" / Path(directory).name).mkdir(parents=True, exist_ok=True)
+        for name in RUN_FILES:
+            if (Path(directory) / name).is_file():
+                write_atomic(out / "runs" / Path(directory).name / name, (Path(directory) / name).read_bytes())
     with tempfile.TemporaryDirectory() as tmp:
         plain = write_episodes(Path(tmp) / "episodes.csv", rows)
         return write_atomic(out / "episodes.csv.gz", gzip.compress(plain.read_bytes(), mtime=0))
 
 
 def _curves(spec: ComparisonSpec, table: EpisodeTable) -> dict[str, np.ndarray]:
-    return {label: table.curves("target", label, 0, spec.metric) for label in spec.curves}
+    """Each label's ``[trials, episodes]`` curve of the gathered table (the label is its method)."""
+    keys = {method: (phase, source_episodes) for _, phase, source_episodes, method in table.groups()}
+    missing = set(spec.curves) - set(keys)
+    if missing:
+        raise ValueError(f"episodes.csv.gz lacks the curves {sorted(missing)}: gather them again (--gather)")
+    return {label: table.curves(keys[label][0], label, keys[label][1], spec.metric) for label in spec.curves}
 
 
 def answer(question: Question, curves: dict[str, np.ndarray], higher_is_better: bool,
@@ -151,13 +176,14 @@ def _fmt(x: float) -> str:
 
 
 def write_comparison(folder: str | Path, spec_path: str | Path | None = None) -> Path:
-    """``stats.csv``, ``curves.png`` and ``REPORT.md`` of a folder holding a spec and its ``episodes.csv.gz``."""
+    """``stats.csv``, the figures and ``REPORT.md`` of a folder holding a spec and its ``episodes.csv.gz``."""
     folder = Path(folder)
     spec = read_spec(spec_path or folder / SPEC_NAME)
     curves = _curves(spec, read_results_episodes(folder))
-    notes = yaml.safe_load((Path(spec_path or folder / SPEC_NAME)).read_text()).get("notes", "")
-    plot_curves(curves, folder / "curves.png", title=spec.title, y_label="Steps per episode",
-                smoothing=spec.smoothing)
+    for name, labels in spec.figures.items():
+        plot_curves({label: curves[label] for label in labels}, folder / name, title=spec.title,
+                    y_label=f"{spec.metric.capitalize()} per episode (moving mean of {spec.smoothing})",
+                    smoothing=spec.smoothing)
     stats = ["curve,trials,episodes," + ",".join(f"mean_{w},sd_{w}" for w in WINDOWS)]
     table = ["| curve | trials | episodes | " + " | ".join(_WINDOW[w] for w in WINDOWS) + " |",
              "|---|---|---|" + "---|" * len(WINDOWS)]
@@ -174,9 +200,9 @@ def write_comparison(folder: str | Path, spec_path: str | Path | None = None) ->
         claims.append(f"| {q.a} is {_PHRASE[q.test]} {q.b} ({_WINDOW[q.window]}) | {text} | "
                       f"{'holds' if holds else 'does not hold'} |")
     direction = "higher" if spec.higher_is_better else "lower"
-    lines = [f"# {spec.title}", "", notes.strip(), "",
+    lines = [f"# {spec.title}", "", spec.notes.strip(), "",
              f"Per-trial means of {spec.metric} per episode ({direction} is better), mean ± sd over trials.", "",
              *table, "", "## Claims", "",
              "Tests as in the paper's reports (alpha 0.05; margins 5% of the second curve's mean in the window).", "",
-             *claims, "", f"![{spec.title}](curves.png)", ""]
+             *claims, "", *(f"![{name}]({name})" for name in spec.figures), ""]
     return write_atomic(folder / "REPORT.md", "\n".join(lines).encode())

@@ -1,7 +1,7 @@
 """A memory estimate of an experiment, checked before anything is allocated or written.
 
 Runs are sequential, so the peak is the largest run: its Q table ``[B, A, F]`` (and Phi's, for
-PTS) and the loaded source table, twice (the checkpoint copies them), the lazily applied traces (one
+PTS; one of each per source for the ensemble of ``transfer.sources``) and the loaded source tables, twice (the checkpoint copies them), the lazily applied traces (one
 live visit per feature and table, 8 bytes, plus the rings ``[B, L, n_active]`` of visits and the per-step
 prefix sums and cuts, ``L`` the updates until ``(gamma lambda)^L`` falls under the threshold), two draw
 chunks ``[T, B, 2, N_DRAWS]`` float64 and the ``[B, episodes]`` results; plus, at the end, the
@@ -61,9 +61,12 @@ def estimate_memory(cfg: ExperimentConfig) -> tuple[int, str]:
         traces = batch * structures * (per_feature + steps * (task.features.n_active + 4) * 8)
         return 2 * tables + traces + draws + batch * (task.episodes * 16 + _TRIAL_BYTES)
 
+    n_sources = max(1, len(cfg.transfer.sources))
+    heads = n_sources if n_sources > 1 and cfg.transfer.combine.rule == "ensemble" and pts else 1  # Q_k, Phi_k
     peak_source = run(cfg.source, cfg.source.learner, source, 1)
-    peak_target = run(cfg.target, cfg.target.learner, target * (2 if pts else 1) + (source if transfer else 0),
-                      2 if pts else 1)
+    peak_target = run(cfg.target, cfg.target.learner,
+                      target * (2 if pts else 1) * heads + (source * n_sources if transfer else 0),
+                      (2 if pts else 1) * heads)
     rows = batch * (cfg.source.episodes + len(cfg.transfer.source_episodes) * len(cfg.transfer.methods)
                     * cfg.target.episodes) * _ROW_BYTES
     largest = max((source, source_name), (target, target_name), (draws, f"draw chunks [{cfg.engine.chunk_steps}, "

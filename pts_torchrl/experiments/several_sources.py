@@ -56,6 +56,13 @@ def artifact_weights(cfg: ExperimentConfig, entry: SourceConfig) -> torch.Tensor
     from pts_torchrl.modules import load_source_policy
 
     policy, _ = load_source_policy(entry.path, expected_env=cfg.source.env.name)
+    coder, expected = policy.coder, make_encoder(cfg.source.features)
+    if type(coder) is not type(expected) or coder.n_features != expected.n_features or not all(
+            torch.equal(getattr(coder, name), getattr(expected, name)) for name in ("low", "high", "offsets")
+            if hasattr(expected, name)):
+        raise ValueError(f"{entry.path}: the policy's tile coder is not source.features' (its weights would be read "
+                         "through another coder); give the entry a trial: N (the policy keeps its own coder) or "
+                         "make source.features the artifact's")
     weights = policy.q.weight
     if weights.shape[0] < cfg.trials:
         raise ValueError(f"{entry.path} holds {weights.shape[0]} trials' policies, the run has {cfg.trials} trials; "

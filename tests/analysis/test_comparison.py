@@ -9,15 +9,15 @@ from pts_torchrl.analysis.results import curve_rows, read_results_episodes, writ
 
 
 def results_dir(path, method, steps):
-    path.mkdir()
+    path.mkdir(parents=True)
     write_episodes(path / "episodes.csv", curve_rows("x", "target", 100, method, steps, -steps.astype(float)))
     return path
 
 
 def test_gathered_curves_answer_their_questions(tmp_path):
     rng = np.random.default_rng(0)
-    fast = results_dir(tmp_path / "fast", "pts", (200 + rng.normal(0, 5, (30, 40))).round().astype(np.int64))
-    slow = results_dir(tmp_path / "slow", "base", (400 + rng.normal(0, 5, (30, 40))).round().astype(np.int64))
+    fast = results_dir(tmp_path / "results" / "fast", "pts", (200 + rng.normal(0, 5, (30, 40))).round().astype(np.int64))
+    slow = results_dir(tmp_path / "results" / "slow", "base", (400 + rng.normal(0, 5, (30, 40))).round().astype(np.int64))
     spec = tmp_path / "out" / "comparison.yaml"
     spec.parent.mkdir()
     spec.write_text(f"""title: t
@@ -30,7 +30,9 @@ questions:
   - {{a: base, b: PTS, test: not_worse, window: first10}}
   - {{a: PTS, b: PTS, test: same}}
 """)
+    (fast / "config.yaml").write_text("seed: 3\n")
     gather(spec, spec.parent)
+    assert (spec.parent / "runs" / "fast" / "config.yaml").read_text() == "seed: 3\n"
     table = read_results_episodes(spec.parent)
     assert sorted(set(table.method)) == ["PTS", "base"] and len(table) == 2 * 30 * 40
     report = write_comparison(spec.parent).read_text()

@@ -69,3 +69,14 @@ def test_the_memory_estimate_refuses_a_table_that_cannot_fit():
         check_memory(load_config(MC, "quick", ["engine.chunk_steps=1000000000"]), available=2**40)
     with pytest.raises(ConfigError, match="episodes.csv rows"):
         check_memory(load_config(MC, "quick", ["target.episodes=1000000000"]), available=2**40)
+
+
+def test_the_memory_estimate_counts_every_source_and_each_ensemble_head():
+    ss = "configs/several_sources_mountain_car.yaml"
+    one = estimate_memory(load_config(ss, None, ["transfer.sources=[{kind: task}]", "transfer.methods=[pts]"]))[0]
+    mean = estimate_memory(load_config(ss, None, ["transfer.methods=[pts]"]))[0]
+    ensemble = estimate_memory(load_config(ss, "majority"))[0]
+    q_table = 30 * 5 * 14 * 11**4 * 8  # the MC3D Q table of 30 trials, float64
+    source_table = 30 * 3 * 14 * 11**2 * 8
+    assert mean - one == 2 * source_table  # one more source table (held twice, as every table)
+    assert ensemble - mean >= 2 * 2 * q_table  # Q_2 and Phi_2, twice

@@ -41,3 +41,24 @@ def test_bad_sources_are_one_line_errors(overrides, message):
 
 def test_one_task_source_runs_on_the_fused_engine_too():
     assert load("engine.backend=fused", "transfer.sources=[{kind: task}]").transfer.sources[0].kind == "task"
+
+
+def test_an_artifact_of_another_tile_coder_is_refused_without_a_trial(tmp_path):
+    import torch
+
+    from pts_torchrl.experiments.several_sources import artifact_weights
+    from pts_torchrl.modules import LinearQ, TileCoder, save_source_policy
+    from pts_torchrl.modules.source_policy import GreedySourcePolicy
+
+    cfg = load_config("configs/several_sources_mountain_car.yaml", None, ["engine.backend=torch"])
+    coder = TileCoder(14, 8, [(-1.2, 0.6), (-0.07, 0.07)])  # 8 tiles per dimension, the config's 10
+    policy = GreedySourcePolicy(coder, LinearQ.from_weight(torch.zeros(30, 3, coder.n_features), 14))
+    path = save_source_policy(tmp_path / "other.pt", policy, source_env="mountain_car_2d", episodes=1, seed=0)
+    entry = cfg.transfer.sources[0].__class__(kind="artifact", path=str(path))
+    with pytest.raises(ValueError, match="not source.features'.*give the entry a trial"):
+        artifact_weights(cfg, entry)
+    same = TileCoder(14, 10, [(-1.2, 0.6), (-0.07, 0.07)])
+    weights = torch.randn(30, 3, same.n_features, dtype=torch.float64)
+    path = save_source_policy(tmp_path / "same.pt", GreedySourcePolicy(same, LinearQ.from_weight(weights, 14)),
+                              source_env="mountain_car_2d", episodes=1, seed=0)
+    assert torch.equal(artifact_weights(cfg, entry.__class__(kind="artifact", path=str(path))), weights)
