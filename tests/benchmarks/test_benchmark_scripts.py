@@ -1,4 +1,4 @@
-"""Smoke tests of benchmarks/learners.py and benchmarks/throughput.py at their smallest setting (--quick)."""
+"""Smoke tests of benchmarks/learners.py, throughput.py and parts.py at their smallest setting (--quick)."""
 from __future__ import annotations
 
 import json
@@ -43,6 +43,15 @@ def test_throughput_script_measures_every_case_or_notes_a_skip_and_estimates_the
             assert row["agent_steps_per_s"] > 0 and row["peak_rss_mb"] > 0
     assert estimate["estimate"] == "reproduce all --profile paper" and estimate["minutes"] > 0
     assert {"mountain_car/source", "mountain_car/target", "cart_pole/source", "cart_pole/target"} <= set(estimate["parts"])
+
+
+def test_parts_script_times_every_part_and_the_loop():
+    (row,) = run_json("parts.py")
+    ns = row["ns_per_agent_step"]
+    assert list(ns) == ["env", "tiles", "q_reads", "choose", "update", "draws", "sum", "loop", "loop_cpu"]
+    assert all(value > 0 for value in ns.values())
+    assert ns["sum"] == pytest.approx(sum(ns[part] for part in ("env", "tiles", "q_reads", "choose", "update", "draws")),
+                                      abs=0.2)
 
 
 def test_throughput_script_runs_the_torch_path():
