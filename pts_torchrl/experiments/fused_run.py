@@ -8,7 +8,7 @@ import numpy as np
 import torch
 
 from pts_torchrl.envs.registry import FUSED_KERNELS
-from pts_torchrl.kernels import AgentOptions, FusedAgent, SourceSet, make_tiles, source_set
+from pts_torchrl.kernels import AgentOptions, FusedAgent, SourceSet, make_source_set, make_tiles
 from pts_torchrl.modules.mappings import kernel_mapping
 from pts_torchrl.experiments.agent_spec import AgentSpec
 from pts_torchrl.experiments.several_sources import demonstration_policy, library_draws
@@ -125,8 +125,8 @@ def fused_sources(agent: AgentSpec, n_actions: int) -> SourceSet:
         weights.append(w)
         frequency.append(entry.kind == "demonstrations")
         mappings.append(kernel_mapping(make_torch_mapping(entry.mapping or agent.mapping, n_actions), n_dims))
-    return source_set(weights, frequency, _tiles(agent.source_features), mappings, agent.combine.library,
-                      agent.combine.tau_step, library_draws(agent).numpy())
+    return make_source_set(weights, frequency, _tiles(agent.source_features), mappings, agent.combine.library,
+                           agent.combine.tau_step, library_draws(agent).numpy())
 
 
 class FusedRun(ChunkedFusedRun):

@@ -10,7 +10,7 @@ serve (numba is CPU-only), and the GPU path is torch operations anyway.
 - The fused engine: :class:`FusedAgent` / :class:`FusedState`, one loop for every env (``FusedAgent.create`` for
   classic control, ``FusedAgent.mario`` for Mario), built from an :class:`AgentOptions` record,
   :func:`allocate_traces`, :func:`start_states`, the tile coder's :class:`TileParams` / :func:`make_tiles`,
-  several sources as one :class:`SourceSet` (:func:`source_set`).
+  several sources as one :class:`SourceSet` (:func:`make_source_set`).
 - The torch path's compiled rows (``backend="auto"``, :mod:`pts_torchrl.kernels.backends`): :func:`tile_rows`,
   :func:`epsilon_greedy_rows`, :func:`env_rows` with :func:`env_params`, the lazily applied traces' step
   functions (:func:`start_step`, :func:`finish_step`, :func:`read_values`, :func:`read_value`,
@@ -30,7 +30,7 @@ from pts_torchrl.kernels.mario_tick import tick_constants as mario_tick_constant
 from pts_torchrl.kernels.mario_tick import tick_kernel as mario_tick_kernel
 from pts_torchrl.kernels.module_rows import env_rows, epsilon_greedy_rows, tile_rows
 from pts_torchrl.kernels.physics import env_params
-from pts_torchrl.kernels.source_set import SourceSet, source_set
+from pts_torchrl.kernels.source_set import SourceSet, make_source_set
 from pts_torchrl.kernels.tiles import TileParams, make_tiles, tile_offsets
 from pts_torchrl.kernels.trace_steps import DUPLICATE as TRACE_DUPLICATE
 from pts_torchrl.kernels.trace_steps import OUT_OF_RANGE as TRACE_OUT_OF_RANGE
@@ -46,5 +46,6 @@ __all__ = [
     "TRACE_OUT_OF_RANGE", "TileParams", "TraceArrays", "allocate_traces", "check_backend", "env_params", "env_rows",
     "epsilon_greedy_rows", "fill_uniform_rows", "finish_step", "make_tiles", "mario_tick_constants",
     "mario_tick_kernel", "materialize_kernel", "read_value", "read_values", "runs_compiled", "seed_states",
-    "source_set", "start_states", "start_step", "states_from_torch_bytes", "tile_offsets", "tile_rows", "torch_bytes_from_states",
+    "make_source_set", "start_states", "start_step", "states_from_torch_bytes", "tile_offsets", "tile_rows",
+    "torch_bytes_from_states",
 ]

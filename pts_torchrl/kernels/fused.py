@@ -153,7 +153,7 @@ class FusedAgent:
         PPR need ``source_weights`` ``[B, A_src, F_src]``, ``source_tiles`` and ``mapping``. ``params``: the env's
         ``*Params`` (default: its defaults; Heavy Cart Pole ``CartPoleParams(pole_mass=1.0)``); ``start`` defaults
         to ``start_states(env, batch)``, ``options.cap`` to the env's ``EPISODE_CAP``. Several sources come as one
-        ``sources`` record (:func:`~pts_torchrl.kernels.source_set.source_set`) instead of the three."""
+        ``sources`` record (:func:`~pts_torchrl.kernels.source_set.make_source_set`) instead of the three."""
         game = ClassicControl.create(env, tiles, batch, options.cap, params, start)
         if sources is not None:
             if source_weights is not None or sources.weights.shape[0] != batch \

@@ -86,7 +86,7 @@ def _padded(rows: list[np.ndarray], shape: tuple, fill, dtype) -> np.ndarray:
     return out
 
 
-def source_set(weights: list[np.ndarray], frequency: list[bool], tiles: TileParams, mappings: list[Mapping],
+def make_source_set(weights: list[np.ndarray], frequency: list[bool], tiles: TileParams, mappings: list[Mapping],
                library: str, tau_step: float, selection_draws: np.ndarray) -> SourceSet:
     """The record of ``K`` sources: ``weights[k]`` ``[B, A_src, F_src]`` (a demonstrator's frequency broadcast over
     the trials), ``mappings[k]``'s tables, PPR's ``library`` (``prq`` | ``uniform``) and its uniforms ``[B, E + 1]``."""
