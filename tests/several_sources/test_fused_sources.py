@@ -5,10 +5,8 @@ import numpy as np
 import pytest
 import torch
 
+from engine_runs import target_results
 from pts_torchrl.config import ConfigError, load_config
-from pts_torchrl.experiments.blocks import drive
-from pts_torchrl.experiments.engines import make_run
-from pts_torchrl.experiments.experiment import Experiment
 
 MOUNTAIN_CAR = ["trials=3", "source.episodes=4", "target.episodes=4", "transfer.source_episodes=[4]",
                 "source.env.max_episode_steps=300", "target.env.max_episode_steps=300", "checkpoint_every_s=0",
@@ -17,20 +15,6 @@ CART_POLE = ["trials=3", "source.episodes=6", "target.episodes=5", "transfer.sou
              "source.env.max_episode_steps=200", "target.env.max_episode_steps=200", "checkpoint_every_s=0",
              "engine.dtype=float64", "transfer.methods=[ppr,pts,pts+ppr]"]
 DEMOS = "configs/demonstrations/mountain_car_2d_scripted_5.npz"
-
-
-def target_results(cfg, out):
-    experiment = Experiment(cfg, out)
-    experiment.write_header()
-    source = [spec for spec in experiment.plan if spec.phase == "source"]
-    for spec in source:
-        experiment.run_one(spec)
-    results = {}
-    for spec in experiment.plan[len(source):]:
-        run = make_run(experiment.setup(spec))
-        drive(run, spec.name)
-        results[spec.name] = run.results()
-    return results
 
 
 def assert_engines_agree(tmp_path, config, overrides):

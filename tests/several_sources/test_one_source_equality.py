@@ -5,28 +5,12 @@ import numpy as np
 import pytest
 import torch
 
+from engine_runs import target_results
 from pts_torchrl.config import load_config
-from pts_torchrl.experiments.blocks import drive
-from pts_torchrl.experiments.engines import make_run
-from pts_torchrl.experiments.experiment import Experiment
 
 TINY = ["engine.backend=torch", "trials=3", "source.episodes=4", "target.episodes=3", "transfer.source_episodes=[4]",
         "source.env.max_episode_steps=300", "target.env.max_episode_steps=300", "checkpoint_every_s=0",
         "transfer.methods=[ppr,pts,pts+ppr]"]
-
-
-def target_results(cfg, out):
-    experiment = Experiment(cfg, out)
-    experiment.write_header()
-    source = [spec for spec in experiment.plan if spec.phase == "source"]
-    for spec in source:
-        experiment.run_one(spec)
-    results = {}
-    for spec in experiment.plan[len(source):]:
-        run = make_run(experiment.setup(spec))
-        drive(run, spec.name)
-        results[spec.name] = run.results()
-    return results
 
 
 @pytest.mark.parametrize("entry", ["{kind: task}", "{kind: task, episodes: 4, mapping: mountain_car_3d_to_2d}"])
