@@ -92,7 +92,8 @@ def read_spec(path: str | Path) -> ComparisonSpec:
         if {question.a, question.b} - set(curves):
             raise ValueError(f"{path}: questions[{i}] names a curve not in curves: {question.a!r} / {question.b!r}")
         questions.append(question)
-    figures = {str(name): tuple(labels) for name, labels in (raw.get("figures") or {"curves.png": list(curves)}).items()}
+    raw_figures = raw.get("figures") or {"curves.png": list(curves)}
+    figures = {str(name): tuple(labels) for name, labels in raw_figures.items()}
     for name, labels in figures.items():
         if set(labels) - set(curves) or not name.endswith(".png"):
             raise ValueError(f"{path}: figures.{name}: a .png of curves named in curves, got {list(labels)}")

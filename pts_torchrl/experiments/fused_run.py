@@ -111,7 +111,8 @@ def fused_sources(agent: AgentSpec, n_actions: int) -> SourceSet:
     """The fused engine's record of several sources (``combine.rule: mean``; task, random and demonstrations
     entries): each entry's weights or demonstrated frequency, its mapping's tables, PPR's library and its draws."""
     if len(agent.sources.entries) > 1 and agent.combine.rule != "mean":
-        raise ValueError(f"combine.rule {agent.combine.rule!r} needs engine.backend=torch; the fused engine runs 'mean'")
+        raise ValueError(f"combine.rule {agent.combine.rule!r} needs engine.backend=torch; the fused engine runs "
+                         "'mean'")
     n_dims = len(agent.source_features.ranges)
     weights, frequency, mappings = [], [], []
     for entry, w in zip(agent.sources.entries, agent.sources.weights):

@@ -256,5 +256,5 @@ def initial_action_kernel(env, lp, shaping, src, use_ppr, ct, tab, draws):
     obs = np.empty(observation_size(env))
     for b in range(ct.action.shape[0]):
         _initial_action(b, env, open_trial(env, b), lp, shaping, src, source_scratch(src, tab.library, b), use_ppr,
-                        ct, tab, tab.theta[b], tab.phi[b], src.weights[b], trial_traces(tab.traces, b), trial_traces(tab.phi_traces, b),
-                        draws, x, q, q_sel, pot, obs)
+                        ct, tab, tab.theta[b], tab.phi[b], src.weights[b], trial_traces(tab.traces, b),
+                        trial_traces(tab.phi_traces, b), draws, x, q, q_sel, pot, obs)

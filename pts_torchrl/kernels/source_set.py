@@ -87,7 +87,7 @@ def _padded(rows: list[np.ndarray], shape: tuple, fill, dtype) -> np.ndarray:
 
 
 def make_source_set(weights: list[np.ndarray], frequency: list[bool], tiles: TileParams, mappings: list[Mapping],
-               library: str, tau_step: float, selection_draws: np.ndarray) -> SourceSet:
+                    library: str, tau_step: float, selection_draws: np.ndarray) -> SourceSet:
     """The record of ``K`` sources: ``weights[k]`` ``[B, A_src, F_src]`` (a demonstrator's frequency broadcast over
     the trials), ``mappings[k]``'s tables, PPR's ``library`` (``prq`` | ``uniform``) and its uniforms ``[B, E + 1]``."""
     if library not in LIBRARY_IDS:
@@ -118,8 +118,8 @@ def make_source_set(weights: list[np.ndarray], frequency: list[bool], tiles: Til
 @implements(source_scratch, SourceSet)
 def _set_scratch(src, library, b):
     return SourceSetScratch(np.empty(src.chi_dims.shape[2]), np.empty(src.tiles.n_tilings, np.int64),
-                            np.empty(src.weights.shape[2]), np.empty(src.chi_a.shape[1]), np.empty(src.weights.shape[1]),
-                            library.gain[b], library.uses[b], library.choice[b:b + 1], src.selection_draws[b])
+                            np.empty(src.weights.shape[2]), np.empty(src.chi_a.shape[1]),
+                            np.empty(src.weights.shape[1]), library.gain[b], library.uses[b], library.choice[b:b + 1], src.selection_draws[b])
 
 
 @leaf
@@ -164,13 +164,7 @@ def _set_ppr_action(src, w_src, obs, u, sc):
     alt = pick_in_row(src.chi_cum, k, u[U_CHI])
     _source_values(src, w_src, obs, k, alt, sc)
     a_src = greedy_tie(sc.values, u[U_TIE])
-    n_rho = src.rho_cum.shape[2]
-    pick = n_rho - 1
-    for i in range(n_rho):
-        if u[U_RHO] < src.rho_cum[k, a_src, i]:
-            pick = i
-            break
-    return src.rho_a[k, a_src, pick]
+    return src.rho_a[k, a_src, pick_in_row(src.rho_cum[k], a_src, u[U_RHO])]
 
 
 @implements(library_choose, SourceSet)
