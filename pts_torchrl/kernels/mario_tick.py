@@ -10,7 +10,6 @@ by tick.
 from __future__ import annotations
 
 import functools
-import math
 
 import numba
 import numpy as np
@@ -40,10 +39,19 @@ def tick_constants(params: MarioParams) -> tuple[np.ndarray, np.ndarray]:
 
 
 @numba.njit(cache=CACHE, inline="always")
+def _floor(v):
+    """``math.floor(v)`` of a float32 ``v`` (``|v| < 2**63``), computed inline: numba lowers ``math.floor`` of a
+    float32 to a call of its helper library, a tenth of a Mario agent-step. Truncation, then one down where
+    that rounded a negative non-integer up."""
+    t = int(v)
+    return t - 1 if np.float32(t) > v else t
+
+
+@numba.njit(cache=CACHE, inline="always")
 def _code(kind3, cellmap, cells, b, w, h, px, py):
-    col = int(math.floor(px / np.float32(TILE)))
+    col = _floor(px / np.float32(TILE))
     col = min(max(col, -1), w) + 1
-    row = int(math.floor(py / np.float32(TILE)))
+    row = _floor(py / np.float32(TILE))
     if row < 0 or row >= h:
         row = h
     flat = col * (h + 1) + row
@@ -107,6 +115,12 @@ def tick_into(kind3, cellmap, solid, collect, cell_value, cell_is_item, item_cel
         for i in range(n):
             awake[b, i] = awake[b, i] or (alive[b, i] and (x[b, i] - mx0) < c[WAKE])
             act = alive[b, i] and awake[b, i]
+            if not act and i > 0 and (i < f0 or not alive[b, i]):
+                # an enemy asleep or dead, or a spent fireball: it does not move and its collisions are never
+                # read (they reach blive only through a live fireball's blocked_x), so only blive is written
+                bog[i], bact[i] = False, False
+                blive[i] = alive[b, i] and not (y[b, i] > death_y)
+                continue
             if i == 0:
                 hh, vx, vy = m_h, mxa, mya
             elif i < f0:
@@ -123,7 +137,7 @@ def tick_into(kind3, cellmap, solid, collect, cell_value, cell_is_item, item_cel
                     if solid[_code(kind3, cellmap, cells, b, w, h, edge, py)[0]]:
                         blocked_x = True
             if blocked_x:
-                col = np.float32(math.floor(edge / tile))
+                col = np.float32(_floor(edge / tile))
                 nx = col * tile - c[HALF_W] - one if vx > 0 else (col + one) * tile + c[HALF_W]
                 vx = np.float32(0.0)
             ny = y_old + vy
@@ -134,7 +148,7 @@ def tick_into(kind3, cellmap, solid, collect, cell_value, cell_is_item, item_cel
             sl, sr = solid[code_l], solid[code_r]
             blocked_y = sl or sr
             if blocked_y:
-                row = np.float32(math.floor(edge_y / tile))
+                row = np.float32(_floor(edge_y / tile))
                 ny = (row + one) * tile + hh if up else row * tile - one
                 vy = np.float32(0.0)
             if i == 0:
