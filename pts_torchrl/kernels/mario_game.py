@@ -7,7 +7,6 @@ one; the tick is :mod:`pts_torchrl.kernels.mario_tick`'s kernel on one copy. The
 """
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numba as nb
@@ -98,8 +97,8 @@ def state_index(x, y, alive, awake, facing, on_ground, may_jump, can_shoot, mode
                 best_j = j
     enemy = NONE_CELL
     if best_j >= 0:
-        cx = math.trunc((x[0, best_j] - mx) / np.float32(CELL_PX))
-        cy = math.trunc((y[0, best_j] - my) / np.float32(CELL_PX))
+        cx = int((x[0, best_j] - mx) / np.float32(CELL_PX))  # truncation, inline (math.trunc of a float32 calls
+        cy = int((y[0, best_j] - my) / np.float32(CELL_PX))  # numba's helper library)
         if abs(cx) <= RADIUS and abs(cy) <= RADIUS:
             enemy = SIDE * (cx + RADIUS) + (cy + RADIUS)
     n_fire = 0
