@@ -72,23 +72,23 @@ SOURCE_EPISODES = 25
 SOURCE_BATCH = 100
 """The torch path's source tables are learned (fused, CPU) at most this many trials at a time, then repeated."""
 
-# Mean agent-steps per episode of each run of the paper plan (``RunSpec.name``), measured once with the
-# fused engine: `pts-torchrl run configs/<family>.yaml --profile paper --set trials=5` (Mario: trials=2),
-# the mean of the run's `steps` over its trials and episodes (docs/benchmarks.md, "Paper wall-time
-# estimate"). Mean episode lengths depend on the learning, not on B, so a few trials stand for 100.
+# Mean agent-steps per episode of each run of the paper plan (``RunSpec.name``): the committed 100-trial runs'
+# `steps` (docs/experiments/<family>-100-trials-standard/episodes.csv.gz; source-k is the first k episodes of the
+# source run, which a relearned k-episode source repeats), the mean over trials and episodes. They were 2-5-trial
+# samples before, up to 25% off for Mario (target-100-pts 1370.4 against 1680.7).
 MEAN_EPISODE_STEPS: dict[str, dict[str, float]] = {
-    "mountain_car": {"source-25": 700.5, "source-100": 331.3,
-                     "target-25-base": 864.0, "target-25-ppr": 978.7, "target-25-pts": 686.6,
-                     "target-25-pts+ppr": 788.1, "target-100-base": 900.4, "target-100-ppr": 795.2,
-                     "target-100-pts": 683.7, "target-100-pts+ppr": 629.7},
-    "cart_pole": {"source-25": 80.7, "source-100": 144.8,
-                  "target-25-base": 409.8, "target-25-ppr": 27.2, "target-25-pts": 229.1,
-                  "target-25-pts+ppr": 194.1, "target-100-base": 457.6, "target-100-ppr": 31.8,
-                  "target-100-pts": 308.9, "target-100-pts+ppr": 414.9},
-    "mario": {"source-10": 3000.0, "source-100": 1669.8,
-              "target-10-base": 2230.3, "target-10-ppr": 1736.5, "target-10-pts": 1674.4,
-              "target-10-pts+ppr": 1847.0, "target-100-base": 2204.4, "target-100-ppr": 996.9,
-              "target-100-pts": 1370.4, "target-100-pts+ppr": 957.2},
+    "mountain_car": {"source-25": 703.4, "source-100": 327.3,
+                     "target-25-base": 843.8, "target-25-ppr": 943.0, "target-25-pts": 687.9,
+                     "target-25-pts+ppr": 785.4, "target-100-base": 848.2, "target-100-ppr": 826.9,
+                     "target-100-pts": 692.9, "target-100-pts+ppr": 682.5},
+    "cart_pole": {"source-25": 72.1, "source-100": 156.3,
+                  "target-25-base": 428.4, "target-25-ppr": 27.3, "target-25-pts": 191.1,
+                  "target-25-pts+ppr": 235.4, "target-100-base": 422.7, "target-100-ppr": 34.4,
+                  "target-100-pts": 267.4, "target-100-pts+ppr": 379.8},
+    "mario": {"source-10": 2564.1, "source-100": 1430.1,
+              "target-10-base": 2329.9, "target-10-ppr": 1771.9, "target-10-pts": 2130.3,
+              "target-10-pts+ppr": 2002.7, "target-100-base": 2301.8, "target-100-ppr": 1071.5,
+              "target-100-pts": 1680.7, "target-100-pts+ppr": 1290.2},
 }
 RATE_OF: dict[tuple[str, str], str] = {
     ("mountain_car", "source"): "mc2d-qlambda",

@@ -85,3 +85,29 @@ def test_floors_script_times_the_draws_and_the_torch_paths_trace_calls():
     assert traces["floor"] == "torch-traces" and traces["case"] == "mc2d-qlambda" and traces["batch"] == 2
     assert set(traces["calls_us"]) == {"start_step", "read_values", "finish_step"}
     assert 0 < traces["trace_calls_us"] <= traces["step_us_profiled"]
+
+
+def test_profile_run_names_numba_symbols_and_maps_a_compiled_function_to_its_address(monkeypatch, tmp_path):
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    import shutil
+
+    import numba
+    import profile_run
+
+    mangled = "_ZN11pts_torchrl7kernels6traces6valuesB3v44B40c8tJTIeFIjxB2IKSgI4CrvSCKg1MMVC_2fAwA_3dE309LazyTraces"
+    assert profile_run.python_name(mangled) == "kernels.traces.values"
+    assert profile_run.python_name("__cos_fma") == "__cos_fma"
+    if shutil.which("nm") is None:
+        pytest.skip("nm (binutils) is not installed")
+
+    @numba.njit  # compiled here, not loaded from a cache: numba keeps its object code
+    def triple(x):
+        return 3 * x
+
+    assert triple(2) == 6
+    assert profile_run.write_perf_map(tmp_path / "perf.map") > 0
+    (cres,) = triple.overloads.values()
+    entry = cres.library.get_pointer_to_function(cres.fndesc.llvm_func_name)
+    rows = [row.split() for row in (tmp_path / "perf.map").read_text().splitlines()]
+    named = {int(address, 16): name for address, _, name in rows}
+    assert named[entry].startswith("test_benchmark_scripts.") and named[entry].endswith(".triple")  # not its wrapper
