@@ -69,12 +69,16 @@ def write_perf_map(path: Path) -> int:
                                        text=True, check=True).stdout
             symbols = [(int(a, 16), int(s, 16), n) for a, s, kind, n in
                        (row.split() for row in table.splitlines() if len(row.split()) == 4) if kind in "tTwW"]
-            base = next((library.get_pointer_to_function(n) - a for a, _, n in symbols
-                         if library.get_pointer_to_function(n)), None)
+            base = next((entry - a for a, _, n in symbols if (entry := library.get_pointer_to_function(n))), None)
             if base is not None:
                 lines += [f"{base + a:x} {s:x} {python_name(n)}\n" for a, s, n in symbols]
     path.write_text("".join(lines))
     return len(lines)
+
+
+def perf_map(pid: int | str) -> Path:
+    """Where perf looks for the symbols of process ``pid``'s JIT code."""
+    return Path(f"/tmp/perf-{pid}.map")
 
 
 def child(case: str, warmup: float, seconds: float, ready: Path) -> None:
@@ -84,11 +88,14 @@ def child(case: str, warmup: float, seconds: float, ready: Path) -> None:
 
     run = throughput.build(case, 100)
     run.advance(warmup)
-    write_perf_map(Path(f"/tmp/perf-{os.getpid()}.map"))
+    write_perf_map(perf_map(os.getpid()))
     start = time.perf_counter()
-    ready.write_text(str(os.getpid()))
+    written = ready.with_suffix(".tmp")
+    written.write_text(str(os.getpid()))
+    written.replace(ready)  # whole, so the parent never reads a half-written pid
     steps = run.advance(seconds)
-    print(f"{case}: {steps / (time.perf_counter() - start) / 1e3:.0f} k agent-steps/s while sampled", flush=True)
+    print(f"{case}: {steps / (time.perf_counter() - start) / 1e3:.0f} k agent-steps/s from the sampling's start on",
+          flush=True)
 
 
 def report(data: Path, top: int) -> list[tuple[str, float]]:
@@ -134,7 +141,7 @@ def main() -> None:
         rows = report(data, args.top)
         proc.terminate()
         proc.wait()
-        Path(f"/tmp/perf-{ready.read_text()}.map").unlink(missing_ok=True)
+        perf_map(ready.read_text()).unlink(missing_ok=True)
     print(f"{args.case}, {args.threads} trial thread(s), {args.seconds:g} s sampled (load {os.getloadavg()[0]:.2f}):")
     for name, share in rows:
         print(f"  {share:5.1f}%  {name}")

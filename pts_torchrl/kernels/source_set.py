@@ -119,7 +119,8 @@ def make_source_set(weights: list[np.ndarray], frequency: list[bool], tiles: Til
 def _set_scratch(src, library, b):
     return SourceSetScratch(np.empty(src.chi_dims.shape[2]), np.empty(src.tiles.n_tilings, np.int64),
                             np.empty(src.weights.shape[2]), np.empty(src.chi_a.shape[1]),
-                            np.empty(src.weights.shape[1]), library.gain[b], library.uses[b], library.choice[b:b + 1], src.selection_draws[b])
+                            np.empty(src.weights.shape[1]), library.gain[b], library.uses[b],
+                            library.choice[b:b + 1], src.selection_draws[b])
 
 
 @leaf
