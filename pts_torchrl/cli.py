@@ -94,14 +94,15 @@ class _Progress:
             from tqdm import tqdm
 
             self.bar = tqdm(total=total, initial=done, unit="ep", desc=label, dynamic_ncols=True)
-        self.steps, self.start = 0, time.monotonic()
+        self.steps, self.start, self.run_name = 0, time.monotonic(), None
 
     def __call__(self, run_name: str, episodes: int, agent_steps: int) -> None:
         self.steps += agent_steps
         if self.bar is not None:
             rate = self.steps / max(time.monotonic() - self.start, 1e-9)
-            self.bar.set_postfix_str(f"{run_name}, {rate:,.0f} agent-steps/s", refresh=False)
+            self.bar.set_postfix_str(f"{run_name}, {rate:,.0f} agent-steps/s", refresh=run_name != self.run_name)
             self.bar.update(episodes)
+        self.run_name = run_name
 
     def close(self) -> None:
         if self.bar is not None:

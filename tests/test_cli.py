@@ -70,7 +70,7 @@ def resumable(target_episodes: int) -> list[str]:
 
 
 def test_kill_9_at_any_moment_then_resume_gives_the_uninterrupted_results(tmp_path):
-    settings = [*resumable(25), "--quiet"]
+    settings = [*resumable(100), "--quiet"]  # a target run of several checkpoints, where a fast machine is fast
     reference = tmp_path / "reference"
     assert main(["run", "configs/mountain_car.yaml", *settings, "--out", str(reference)]) == 0
     interrupted = tmp_path / "interrupted"
@@ -88,7 +88,7 @@ def test_kill_9_at_any_moment_then_resume_gives_the_uninterrupted_results(tmp_pa
 
 
 def test_sigterm_saves_the_run_where_it_stopped_and_resume_gives_the_uninterrupted_results(tmp_path):
-    settings = resumable(100)  # no --quiet: the progress bar tells when the target run is stepping
+    settings = resumable(300)  # no --quiet: the progress bar names the target run before its first step
     reference = tmp_path / "reference"
     assert main(["run", "configs/mountain_car.yaml", *settings, "--quiet", "--out", str(reference)]) == 0
     stopped = tmp_path / "stopped"
@@ -100,7 +100,7 @@ def test_sigterm_saves_the_run_where_it_stopped_and_resume_gives_the_uninterrupt
     reader = threading.Thread(target=lambda: [err.extend(chunk) for chunk in iter(lambda: process.stderr.read1(), b"")])
     reader.start()
     while process.poll() is None and b"target-30-pts" not in err:
-        time.sleep(0.02)  # the progress bar names the target run once it is stepping
+        time.sleep(0.02)
     process.send_signal(signal.SIGTERM)
     process.wait()
     reader.join()

@@ -89,14 +89,18 @@ def drive(run, name: str, progress: Progress | None = None, save: Callable[[dict
           every: float = 0.0, stop: DeferredStop | None = None) -> int:
     """Advance ``run`` to its end, reporting progress and passing its state to ``save`` every ``every`` s;
     returns its agent-steps. When ``stop`` holds a request (Ctrl-C, SIGTERM) at a step boundary of an
-    unfinished run, the state goes to ``save`` first, then the stop acts."""
+    unfinished run, the state goes to ``save`` first, then the stop acts; a request ends the stepping at the next
+    chunk. ``progress`` hears the run's name before its first step."""
     last_checkpoint, reported, total = time.monotonic(), run.episodes_done, 0
+    interrupted = None if stop is None else (lambda: stop.requested)
+    if progress is not None and not run.finished:
+        progress(name, 0, 0)
     while not run.finished:
         if stop is not None and stop.requested:
             if save is not None:
                 save(run.state_dict())
             stop.stop()
-        agent_steps = run.advance(min(every, 1.0) if every else 1.0)
+        agent_steps = run.advance(min(every, 1.0) if every else 1.0, interrupted)
         total += agent_steps
         if progress is not None:
             done = run.episodes_done

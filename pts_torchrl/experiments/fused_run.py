@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Callable
 
 import numpy as np
 import torch
@@ -49,8 +50,9 @@ class ChunkedFusedRun:
     def _agent_steps(self) -> int:
         return int(self.steps.sum(dtype=np.int64) + self.state.t[self.state.episodes < self.episodes].sum())
 
-    def advance(self, seconds: float) -> int:
-        """Run whole chunks (at least one) for about ``seconds``, or until finished; returns the agent-steps taken."""
+    def advance(self, seconds: float, interrupted: Callable[[], bool] | None = None) -> int:
+        """Run whole chunks (at least one) for about ``seconds``, until finished, or until ``interrupted()`` is true
+        after a chunk; returns the agent-steps taken."""
         deadline, before = time.monotonic() + seconds, self._agent_steps()
         torch_threads = torch.get_num_threads()
         while not self.finished:
@@ -60,7 +62,7 @@ class ChunkedFusedRun:
             if not self.finished:
                 self.chunk = self.draws.next_chunk().numpy()
                 self.state.cursor[:] = 0
-            if time.monotonic() >= deadline:
+            if time.monotonic() >= deadline or (interrupted is not None and interrupted()):
                 break
         return self._agent_steps() - before
 

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numpy as np
 import torch
@@ -68,8 +69,9 @@ class TorchRun:
     def episodes_done(self) -> int:
         return int(self.trainer.episode.sum())
 
-    def advance(self, seconds: float) -> int:
-        """Step (at least 64 steps) for about ``seconds``, or until finished; returns the agent-steps taken."""
+    def advance(self, seconds: float, interrupted: Callable[[], bool] | None = None) -> int:
+        """Step (at least 64 steps) for about ``seconds``, until finished, or until ``interrupted()`` is true after 64
+        steps; returns the agent-steps taken."""
         deadline, before = time.monotonic() + seconds, self.trainer.agent_steps
         threads = torch.get_num_threads()
         if getattr(self.trainer.task, "single_threaded", False):
@@ -80,7 +82,7 @@ class TorchRun:
                     if self.trainer.finished:
                         break
                     self.trainer.step()
-                if time.monotonic() >= deadline:
+                if time.monotonic() >= deadline or (interrupted is not None and interrupted()):
                     break
         finally:
             torch.set_num_threads(threads)

@@ -64,7 +64,7 @@ class CountingRun:
     """A run of ``n`` advances whose state is the number of advances made; SIGTERM arrives inside advance 3."""
 
     def __init__(self, n: int, signal_at: int) -> None:
-        self.n, self.signal_at, self.done = n, signal_at, 0
+        self.n, self.signal_at, self.done, self.told_to_stop = n, signal_at, 0, []
 
     @property
     def finished(self) -> bool:
@@ -74,9 +74,10 @@ class CountingRun:
     def episodes_done(self) -> int:
         return self.done
 
-    def advance(self, seconds: float) -> int:
+    def advance(self, seconds: float, interrupted) -> int:
         if self.done + 1 == self.signal_at:
             signal.raise_signal(signal.SIGTERM)
+        self.told_to_stop.append(interrupted is not None and interrupted())  # what a run asks between chunks
         self.done += 1  # the advance completes: the signal waits for the boundary
         return 10
 
@@ -90,6 +91,13 @@ def test_drive_saves_the_state_at_the_boundary_after_the_signal_then_stops(sigte
         with DeferredStop() as stop:
             drive(run, "r", save=saved.append, every=3600.0, stop=stop)
     assert saved == [{"done": 3}] and run.done == 3
+    assert run.told_to_stop == [False, False, True]  # the advance in which the signal came ends at its next chunk
+
+
+def test_drive_names_the_run_to_the_progress_before_its_first_step():
+    run, heard = CountingRun(2, signal_at=0), []
+    drive(run, "r", lambda *call: heard.append((*call, run.done)))
+    assert heard == [("r", 0, 0, 0), ("r", 1, 10, 1), ("r", 1, 10, 2)]
 
 
 def test_a_signal_in_the_last_advance_lets_the_finished_run_be_written_first(sigterm_raises):

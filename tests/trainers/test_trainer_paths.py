@@ -89,6 +89,17 @@ def test_a_run_restored_from_its_state_finishes_like_an_uninterrupted_one(backen
         assert np.array_equal(np.asarray(got), np.asarray(want))
 
 
+@pytest.mark.parametrize("backend", ["fused", "torch"])
+def test_an_interrupted_advance_stops_after_its_first_chunk(backend):
+    cfg = tiny("mountain_car.yaml", "engine.chunk_steps=100", f"engine.backend={backend}")
+    spec = RunSpec("source", 0, "base", 7, 6)
+    make = FusedRun if backend == "fused" else TorchRun
+    one, interrupted = (make(describe(RunSetup(cfg.source, cfg.source.learner, spec, cfg, None))) for _ in range(2))
+    steps = one.advance(0.0)  # one chunk (fused: 100 steps per trial; torch: 64)
+    assert steps == 3 * (100 if backend == "fused" else 64)
+    assert interrupted.advance(60.0, lambda: True) == steps and not interrupted.finished
+
+
 def test_the_plan_relearns_the_source_and_runs_every_method_per_transfer_length():
     cfg = load_config("configs/cart_pole.yaml", "quick")
     plan = plan_runs(cfg)
