@@ -20,13 +20,17 @@ profile, ``trials=B``, the config's engine ``fused``):
   alpha 0.1/14, lambda 0.95, gamma 1, horizon 5000, on gymnasium ``MountainCar-v0`` (unwrapped, so
   the horizon is the only cap), stepped by MushroomRL's ``Core.learn(n_steps_per_fit=1)``. Needs the
   ``bench`` extra (``pip install -e '.[bench]'``); without it the case prints a skip note.
+- the other runs of the paper plans, for the estimate (B = 100, sources learned the same way):
+  ``mc3d-sarsa-{base,ppr,pts}``, ``cartpole-qlambda-angle`` (the Cart Pole source: Q(lambda) with the
+  static angle shaping), ``heavy-cartpole-qlambda-{base,ppr,pts-ppr}``, ``mario-source-qlambda`` (the level
+  without enemies) and ``mario-qlambda-{base,ppr,pts-ppr}``.
 
 A number is the median of ``--repeats`` timed spans of the run's ``advance`` (``Core.learn`` for
 MushroomRL) after a warm-up span; ``agent_steps_per_cpu_s`` divides by the process's CPU time (all threads)
 instead, steadier on a shared machine. Then an estimate of ``pts-torchrl reproduce all --profile paper``:
 every run of each family's plan (``pts_torchrl.experiments.experiment.plan_runs``) times ``trials``
 times its episodes times the run's mean episode length (``MEAN_EPISODE_STEPS``), divided by the measured
-rate of the case that runs that kind of run (see ``RATE_OF``), and issue 6's targets, met or not.
+rate of the case of its phase and method (:func:`rate_case`), and issue 6's targets, met or not.
 Rows carry ``path``: ``fused``, ``torch`` or ``mushroom-rl``. ``--quick`` runs tiny spans at
 B = 2 in this one process (peak RSS then accumulates): the smoke test's setting.
 
@@ -67,6 +71,15 @@ CASES: dict[str, tuple[int, ...]] = {
     "mario-qlambda-pts": (100,),
     "mushroomrl-mc2d": (1,),
 }
+RUN_CASES: dict[str, tuple[int, ...]] = {
+    "mc3d-sarsa-base": (100,), "mc3d-sarsa-ppr": (100,), "mc3d-sarsa-pts": (100,),
+    "cartpole-qlambda-angle": (100,), "heavy-cartpole-qlambda-base": (100,), "heavy-cartpole-qlambda-ppr": (100,),
+    "heavy-cartpole-qlambda-pts-ppr": (100,),
+    "mario-source-qlambda": (100,), "mario-qlambda-base": (100,), "mario-qlambda-ppr": (100,),
+    "mario-qlambda-pts-ppr": (100,),
+}
+"""The other runs of the paper plans (each phase and method of each family), measured for the estimate only
+(every case runs by default; the five above are the headline cases)."""
 SOURCE_EPISODES = 25
 """Source episodes learned before the timed transfer runs (the paper's first transfer point)."""
 SOURCE_BATCH = 100
@@ -90,17 +103,17 @@ MEAN_EPISODE_STEPS: dict[str, dict[str, float]] = {
               "target-10-pts+ppr": 2002.7, "target-100-base": 2301.8, "target-100-ppr": 1071.5,
               "target-100-pts": 1680.7, "target-100-pts+ppr": 1290.2},
 }
-RATE_OF: dict[tuple[str, str], str] = {
-    ("mountain_car", "source"): "mc2d-qlambda",
-    ("mountain_car", "target"): "mc3d-sarsa-pts-ppr",
-    ("cart_pole", "source"): "heavy-cartpole-qlambda-pts",
-    ("cart_pole", "target"): "heavy-cartpole-qlambda-pts",
-    ("mario", "source"): "mario-qlambda-pts",
-    ("mario", "target"): "mario-qlambda-pts",
-}
-"""Which measured case (at B = 100) stands for a family's phase. Target runs of every method take the
-rate of the costliest method measured (PTS and PPR add work to base); the Cart Pole source
-(Q(lambda) + static angle shaping, no source table) takes the Heavy Cart Pole PTS rate, an upper bound."""
+FAMILY_CASES = {"mountain_car": ("mc2d-qlambda", "mc3d-sarsa"), "cart_pole": ("cartpole-qlambda-angle",
+                "heavy-cartpole-qlambda"), "mario": ("mario-source-qlambda", "mario-qlambda")}
+
+
+def rate_case(family: str, phase: str, method: str) -> str:
+    """The measured case (at B = 100) of a run of a family's paper plan: its source case, or its target case of
+    ``method`` (``mc3d-sarsa-pts-ppr`` for ``pts+ppr``)."""
+    source, target = FAMILY_CASES[family]
+    return source if phase == "source" else f"{target}-{method.replace('+', '-')}"
+
+
 MARIO_ACTIONS = 12
 GB3_MB = 3 * 1024  # peak_rss_mb is in MiB (ru_maxrss / 1024)
 FAMILIES = {"mountain_car": "mountain_car.yaml", "cart_pole": "cart_pole.yaml", "mario": "mario.yaml"}
@@ -111,10 +124,8 @@ def _skip(case: str, batch: int, why: str) -> dict:
             "agent_steps_per_cpu_s": None, "skipped": why}
 
 
-CASE_RUNS = {"mc2d-qlambda": ("mountain_car.yaml", "source", "base"),
-             "mc3d-sarsa-pts-ppr": ("mountain_car.yaml", "target", "pts+ppr"),
-             "heavy-cartpole-qlambda-pts": ("cart_pole.yaml", "target", "pts"),
-             "mario-qlambda-pts": ("mario.yaml", "target", "pts")}
+CASE_RUNS = {rate_case(family, phase, method): (FAMILIES[family], phase, method) for family in FAMILIES
+             for phase, method in [("source", "base"), *(("target", m) for m in ("base", "ppr", "pts", "pts+ppr"))]}
 """Each case's config, phase and method."""
 
 
@@ -139,7 +150,7 @@ def table_bytes(case: str, batch: int, device: str) -> int:
 
 def source_table(case: str, batch: int, backend: str) -> torch.Tensor:
     """The source weights ``[B, A_src, F_src]`` of a transfer case: learned on the CPU (fused) or random (Mario)."""
-    if case == "mario-qlambda-pts":
+    if CASE_RUNS[case][0] == FAMILIES["mario"]:
         n_states = case_config(case, 1).source.features.n_states
         return torch.rand((batch, MARIO_ACTIONS, n_states), dtype=torch.float64, generator=torch.Generator().manual_seed(0))
     learn_at = batch if backend == "fused" else min(batch, SOURCE_BATCH)
@@ -156,7 +167,7 @@ def build(case: str, batch: int, device: str = "cpu", backend: str = "fused"):
     try:
         return build_run(cfg, "target", method, source_table(case, batch, backend))
     except Exception as error:  # Mario not wired (yet): any failure to build is a skip note, never an error
-        if case != "mario-qlambda-pts":
+        if CASE_RUNS[case][0] != FAMILIES["mario"]:
             raise
         raise RuntimeError(f"{type(error).__name__}: {error}") from error
 
@@ -235,7 +246,7 @@ def run_one(case: str, batch: int, seconds: float, repeats: int, warmup: float, 
         try:
             run = build(case, batch, device, backend)
         except RuntimeError as error:
-            if case != "mario-qlambda-pts":
+            if CASE_RUNS[case][0] != FAMILIES["mario"]:
                 raise
             return _skip(case, batch, f"configs/mario.yaml cannot run yet ({error})")
         (rates, cpu_rates), path = measure(run, seconds, repeats, warmup), "torch" if isinstance(run, TorchRun) else "fused"
@@ -250,27 +261,30 @@ def run_one(case: str, batch: int, seconds: float, repeats: int, warmup: float, 
 
 
 def expected_agent_steps(family: str, cfg) -> dict[str, float]:
-    """Agent-steps of every run of a family's paper plan, summed per phase (``KeyError`` for a run with no mean)."""
+    """Agent-steps of every run of a family's paper plan, summed per measured case (:func:`rate_case`; ``KeyError``
+    for a run with no mean episode length)."""
     from pts_torchrl.experiments.experiment import plan_runs
 
-    total = {"source": 0.0, "target": 0.0}
+    total: dict[str, float] = {}
     for spec in plan_runs(cfg):
         mean = MEAN_EPISODE_STEPS.get(family, {}).get(spec.name)
         if mean is None:
             raise KeyError(f"no mean episode length for {family} {spec.name}")
-        total[spec.phase] += cfg.trials * spec.episodes * mean
+        case = rate_case(family, spec.phase, spec.method)
+        total[case] = total.get(case, 0.0) + cfg.trials * spec.episodes * mean
     return total
 
 
 def paper_estimate(rows: list[dict]) -> dict:
-    """Wall time of ``pts-torchrl reproduce all --profile paper`` at the measured B = 100 rates."""
+    """Wall time of ``pts-torchrl reproduce all --profile paper``: each run of each family's plan at the measured
+    B = 100 rate of its case."""
     from pts_torchrl.config import load_config
 
     rates = {}
     for r in sorted(rows, key=lambda r: abs(r["batch"] - 100), reverse=True):  # B = 100 wins where measured
         if r["agent_steps_per_s"]:
             rates[r["case"]] = r["agent_steps_per_s"]
-    families, seconds, missing = {}, 0.0, []
+    parts, family_minutes, seconds, missing = {}, {}, 0.0, []
     for family, name in FAMILIES.items():
         cfg = load_config(CONFIGS / name, "paper")
         try:
@@ -278,15 +292,15 @@ def paper_estimate(rows: list[dict]) -> dict:
         except KeyError as error:
             missing.append(f"{family} ({error.args[0]})")
             continue
-        for phase, steps in expected.items():
-            case = RATE_OF[(family, phase)]
+        for case, steps in expected.items():
             if case not in rates:
-                missing.append(f"{family} {phase} (no {case} rate)")
+                missing.append(f"{family} (no {case} rate)")
                 continue
-            families[f"{family}/{phase}"] = {"agent_steps": steps, "rate": rates[case], "minutes": round(steps / rates[case] / 60, 2)}
+            parts[f"{family}/{case}"] = {"agent_steps": steps, "rate": rates[case], "minutes": round(steps / rates[case] / 60, 2)}
+            family_minutes[family] = family_minutes.get(family, 0.0) + steps / rates[case] / 60
             seconds += steps / rates[case]
-    return {"estimate": "reproduce all --profile paper", "minutes": round(seconds / 60, 1), "parts": families,
-            "not_included": missing}
+    return {"estimate": "reproduce all --profile paper", "minutes": round(seconds / 60, 1),
+            "families": {f: round(m, 1) for f, m in family_minutes.items()}, "parts": parts, "not_included": missing}
 
 
 def targets(rows: list[dict], est: dict) -> dict[str, bool | None]:
@@ -319,9 +333,10 @@ def show_estimate(est: dict, as_json: bool) -> None:
     if as_json:
         print(json.dumps(est), flush=True)
         return
-    print(f"\n`pts-torchrl reproduce all --profile paper`, estimated: {est['minutes']:,.1f} min")
+    print(f"\n`pts-torchrl reproduce all --profile paper`, estimated: {est['minutes']:,.1f} min "
+          f"({', '.join(f'{f} {m:,.1f}' for f, m in est['families'].items())})")
     for part, p in est["parts"].items():
-        print(f"  {part:<22} {p['agent_steps']:>14,.0f} agent-steps at {p['rate']:>10,d}/s = {p['minutes']:7.1f} min")
+        print(f"  {part:<44} {p['agent_steps']:>14,.0f} agent-steps at {p['rate']:>10,d}/s = {p['minutes']:7.1f} min")
     for part in est["not_included"]:
         print(f"  not included: {part}")
     print("targets (issue 6):")
@@ -331,7 +346,8 @@ def show_estimate(est: dict, as_json: bool) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--cases", nargs="+", choices=list(CASES), default=list(CASES))
+    parser.add_argument("--cases", nargs="+", choices=[*CASES, *RUN_CASES], default=[*CASES, *RUN_CASES],
+                        help="default: every case (the five headline cases, then the estimate's other runs)")
     parser.add_argument("--seconds", type=float, default=3.0, help="wall time of one timed span")
     parser.add_argument("--repeats", type=int, default=3, help="timed spans; the median is reported")
     parser.add_argument("--warmup", type=float, default=1.0, help="untimed span first (numba loads its cache)")
@@ -362,7 +378,8 @@ def main() -> None:
             rows = [row for row in map(json.loads, f) if "case" in row]
         args.cases = []
     for case in args.cases:
-        batches = CASES[case] if args.batches is None or case == "mushroomrl-mc2d" else args.batches
+        own = CASES.get(case) or RUN_CASES[case]
+        batches = own if args.batches is None or case == "mushroomrl-mc2d" else args.batches
         for batch in batches:
             if args.quick:
                 batch = 1 if case == "mushroomrl-mc2d" else 2

@@ -33,8 +33,9 @@ def test_learners_script_measures_both_paths():
 def test_throughput_script_measures_every_case_or_notes_a_skip_and_estimates_the_paper():
     rows = run_json("throughput.py")
     *cases, estimate = rows
-    assert [row["case"] for row in cases] == ["mc2d-qlambda", "mc3d-sarsa-pts-ppr", "heavy-cartpole-qlambda-pts",
-                                             "mario-qlambda-pts", "mushroomrl-mc2d"]
+    assert [row["case"] for row in cases][:5] == ["mc2d-qlambda", "mc3d-sarsa-pts-ppr", "heavy-cartpole-qlambda-pts",
+                                                 "mario-qlambda-pts", "mushroomrl-mc2d"]
+    assert len(cases) == 5 + 11  # then every other phase and method of the three plans
     for row in cases:
         assert {"case", "batch", "agent_steps_per_s", "peak_rss_mb"} <= set(row)
         if "skipped" in row:
@@ -42,7 +43,35 @@ def test_throughput_script_measures_every_case_or_notes_a_skip_and_estimates_the
         else:
             assert row["agent_steps_per_s"] > 0 and row["peak_rss_mb"] > 0
     assert estimate["estimate"] == "reproduce all --profile paper" and estimate["minutes"] > 0
-    assert {"mountain_car/source", "mountain_car/target", "cart_pole/source", "cart_pole/target"} <= set(estimate["parts"])
+    assert {"mountain_car/mc2d-qlambda", "mountain_car/mc3d-sarsa-base", "cart_pole/cartpole-qlambda-angle",
+            "cart_pole/heavy-cartpole-qlambda-pts-ppr"} <= set(estimate["parts"])
+
+
+def test_the_paper_estimate_times_each_run_at_the_rate_of_its_phase_and_method(monkeypatch):
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    import throughput
+    from pts_torchrl.config import load_config
+    from pts_torchrl.experiments.experiment import plan_runs
+
+    cases = [*throughput.CASES, *throughput.RUN_CASES]
+    rows = [{"case": case, "batch": 100, "agent_steps_per_s": 1000 * (i + 1)} for i, case in enumerate(cases)]
+    rate = {row["case"]: row["agent_steps_per_s"] for row in rows}
+    source_case = {"mountain_car": "mc2d-qlambda", "cart_pole": "cartpole-qlambda-angle", "mario": "mario-source-qlambda"}
+    target_case = {"mountain_car": "mc3d-sarsa", "cart_pole": "heavy-cartpole-qlambda", "mario": "mario-qlambda"}
+    by_hand = {}
+    for family, name in throughput.FAMILIES.items():
+        cfg = load_config(throughput.CONFIGS / name, "paper")
+        for spec in plan_runs(cfg):  # each run: trials x episodes x its mean length, at its own case's rate
+            case = source_case[family] if spec.phase == "source" else \
+                f"{target_case[family]}-{spec.method.replace('+', '-')}"
+            steps = cfg.trials * spec.episodes * throughput.MEAN_EPISODE_STEPS[family][spec.name]
+            by_hand[family] = by_hand.get(family, 0.0) + steps / rate[case] / 60
+    estimate = throughput.paper_estimate(rows)
+    assert estimate["not_included"] == []
+    assert estimate["families"] == {family: round(minutes, 1) for family, minutes in by_hand.items()}
+    assert estimate["minutes"] == round(sum(by_hand.values()), 1)
+    missing = throughput.paper_estimate([row for row in rows if row["case"] != "mc3d-sarsa-ppr"])
+    assert missing["not_included"] == ["mountain_car (no mc3d-sarsa-ppr rate)"]
 
 
 def test_parts_script_times_every_part_and_the_loop():
@@ -111,3 +140,26 @@ def test_profile_run_names_numba_symbols_and_maps_a_compiled_function_to_its_add
     rows = [row.split() for row in (tmp_path / "perf.map").read_text().splitlines()]
     named = {int(address, 16): name for address, _, name in rows}
     assert named[entry].startswith("test_benchmark_scripts.") and named[entry].endswith(".triple")  # not its wrapper
+
+
+def test_run_rates_clocks_every_run_of_the_plan_and_sets_it_beside_its_case(tmp_path):
+    from pts_torchrl.trainers.checkpoint import load_checkpoint
+
+    cases = tmp_path / "rows.jsonl"
+    cases.write_text(json.dumps({"case": "heavy-cartpole-qlambda-pts", "batch": 100, "agent_steps_per_s": 1000}) + "\n")
+    out = subprocess.run([sys.executable, str(BENCHMARKS / "run_rates.py"), "cart_pole.yaml", "--profile", "quick",
+                          "--set", "trials=2", "--cases", str(cases), "--out", str(tmp_path / "run")], check=True,
+                         text=True, stdout=subprocess.PIPE, timeout=1800).stdout
+    header, *runs, whole = [json.loads(line) for line in out.splitlines()]
+    assert header["config"] == "cart_pole.yaml" and header["overrides"] == ["trials=2"]
+    plan = json.loads((tmp_path / "run" / "runs.json").read_text())
+    assert [row["run"] for row in runs] == [spec["name"] for spec in plan]
+    for row in runs:  # the clocked agent-steps are the run's own: every step of every episode of every trial
+        steps = load_checkpoint(tmp_path / "run" / "runs" / f"{row['run']}.pt")["steps"]
+        assert row["agent_steps"] == int(steps.sum()) > 0
+        assert row["wall_s"] > 0 and row["cpu_s"] > 0
+    pts = next(row for row in runs if row["run"] == "target-100-pts")
+    assert pts["case"] == "heavy-cartpole-qlambda-pts" and pts["run_over_case"] == round(pts["agent_steps_per_s"] / 1000, 3)
+    assert "run_over_case" not in next(row for row in runs if row["run"] == "target-100-base")
+    assert whole["agent_steps"] == sum(row["agent_steps"] for row in runs)
+    assert whole["wall_s"] >= sum(row["wall_s"] for row in runs) - 0.1 and "estimate_min" not in whole
