@@ -8,10 +8,11 @@ import subprocess
 from pathlib import Path
 
 import pytest
+import torch
 
 from pts_torchrl.cli import main
 from pts_torchrl.executors import sweep
-from pts_torchrl.experiments.experiment import Experiment
+from pts_torchrl.experiments.experiment import Experiment, all_finite
 from pts_torchrl.trainers.results_dir import DirectoryLock
 
 TINY = ["--set", "trials=2", "--set", "source.episodes=2", "--set", "transfer.source_episodes=[2]",
@@ -137,6 +138,17 @@ def test_a_run_that_diverges_is_an_error_not_nan_weights(tmp_path, capsys):
     assert main(["run", CONFIG, *[a for s in settings for a in ("--set", s)], "--quiet", "--out", str(tmp_path)]) == 2
     _error(capsys, "run target-4-pts diverged", "lower transfer.pts.beta")
     assert not (tmp_path / "runs" / "target-4-pts.pt").exists()
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_the_divergence_check_finds_one_nan_or_infinity_in_a_table(dtype):
+    large = torch.finfo(torch.float32).max / 2 if dtype == torch.float32 else 1e300  # a float32 sum would overflow
+    table = torch.full((3, 2, 1000), large, dtype=dtype)
+    assert all_finite(table)
+    for bad in (float("nan"), float("inf"), -float("inf")):
+        spoiled = table.clone()
+        spoiled[2, 1, 999] = bad
+        assert not all_finite(spoiled)
 
 
 def test_a_profile_name_in_a_config_file_cannot_leave_results(tmp_path, monkeypatch, capsys):

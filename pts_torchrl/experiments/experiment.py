@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import platform
 import re
 import zlib
@@ -46,6 +47,12 @@ _BLOCK_NAME = re.compile(r"^(.+)\.trials-(\d+)-(\d+)$")
 def config_digest(cfg: ExperimentConfig) -> str:
     """SHA-256 of the resolved config's values: what every run file of its results directory is tied to."""
     return hashlib.sha256(json.dumps(config_to_dict(cfg), sort_keys=True).encode()).hexdigest()
+
+
+def all_finite(t: torch.Tensor) -> bool:
+    """Whether every entry of ``t`` is finite, from one float64 sum (no mask the size of a 750 MB table): a NaN or an
+    infinity makes the sum non-finite; a finite table whose sum overflows (entries near 1e308) counts as not finite."""
+    return math.isfinite(float(t.sum(dtype=torch.float64)))
 
 
 def plan_runs(cfg: ExperimentConfig) -> list[RunSpec]:
@@ -104,6 +111,7 @@ class Experiment:
         self.cfg, self.out_dir, self.progress, self.after_save = cfg, Path(out_dir), progress, after_save
         self.plan = plan_runs(cfg)
         self.digest = config_digest(cfg)
+        self._last_policy = None
 
     @property
     def total_episodes(self) -> int:
@@ -172,15 +180,23 @@ class Experiment:
             load_checkpoint(path, self.tag(path))
 
     def _policy(self, source_episodes: int):
+        """The checked policy artifact of a source length; the last one read is kept while its file is unchanged
+        (the plan's four target runs of a length read the same file, up to 750 MB for Cart Pole at 100 trials)."""
         path = self.policy_path(source_episodes)
         if not path.exists():
             run = self.out_dir / "runs" / f"source-{source_episodes}.pt"
             raise ResultsDirError(f"{path} is missing: delete {run} and run `pts-torchrl resume {self.out_dir}` to "
                                   "compute that source run and its policy again")
+        stat = path.stat()
+        key = (path, stat.st_mtime_ns, stat.st_size)
+        if self._last_policy is not None and self._last_policy[0] == key:
+            return self._last_policy[1]
+        self._last_policy = None  # not two tables in memory at once
         policy, metadata = load_source_policy(path, expected_env=self.cfg.source.env.name)
         if metadata.get("extra", {}).get("config", self.digest) != self.digest:
             raise ResultsDirError(f"{path} is the policy of another run (another config or seed: copied in?); delete "
                                   f"it and runs/source-{source_episodes}.pt to compute it again")
+        self._last_policy = (key, policy)
         return policy
 
     def run(self) -> Path:
@@ -226,8 +242,7 @@ class Experiment:
     def save_run(self, spec: RunSpec, result: BlockResult) -> None:
         """Write a finished run to ``runs/`` (and a source run's policy to ``policies/``); a run whose weights or
         returns are not finite (diverged) is refused, not saved."""
-        finite = [torch.isfinite(t).all() for t in (result.returns, result.weights) if t is not None]
-        if not all(finite):
+        if not all(all_finite(t) for t in (result.returns, result.weights) if t is not None):
             steps = f"{spec.phase}.learner.alpha"
             steps = f"transfer.pts.beta or {steps}" if "pts" in spec.method else steps
             raise ConfigError(f"run {spec.name} diverged (NaN or infinite Q weights or returns): lower {steps}")

@@ -239,7 +239,7 @@ class FusedAgent:
         check_state_values(st, self.n_actions, draws.shape[0])
         over_trials(run_trials, self.batch, self.env.kernel(st.state), self.learner, self.shaping, self.source,
                     self.ppr_decay is not None, 0.0 if self.ppr_decay is None else self.ppr_decay, st.counters(),
-                    st.tables(), draws, int(max_episodes), steps_out, returns_out)
+                    st.tables(), draws, int(max_episodes), steps_out, returns_out, active=st.episodes < max_episodes)
         return bool((st.episodes >= max_episodes).all())
 
     def exact_weights(self, st: FusedState) -> tuple[np.ndarray, np.ndarray]:

@@ -92,7 +92,7 @@ def checksum(header: dict, weight: torch.Tensor) -> str:
     digest = hashlib.sha256()
     described = dict(header, weight={"dtype": str(weight.dtype), "shape": list(weight.shape)})
     digest.update(canonical_json(described).encode("ascii"))
-    digest.update(weight.detach().cpu().contiguous().view(torch.uint8).numpy().tobytes())
+    digest.update(weight.detach().cpu().contiguous().view(torch.uint8).numpy())  # its buffer: no copy
     return digest.hexdigest()
 
 
