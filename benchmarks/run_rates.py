@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import resource
 import tempfile
 import time
 from pathlib import Path
@@ -28,12 +27,6 @@ from _common import CONFIGS, machine
 from throughput import FAMILIES, paper_estimate, rate_case
 
 
-def cpu_seconds() -> float:
-    """User plus system CPU time of this process, all threads."""
-    usage = resource.getrusage(resource.RUSAGE_SELF)
-    return usage.ru_utime + usage.ru_stime
-
-
 class RunClock:
     """The experiment's progress callback: per run, the span from its first call to its last."""
 
@@ -41,7 +34,7 @@ class RunClock:
         self.runs: dict[str, dict] = {}
 
     def __call__(self, run_name: str, episodes: int, agent_steps: int) -> None:
-        now, cpu = time.monotonic(), cpu_seconds()
+        now, cpu = time.monotonic(), time.process_time()
         run = self.runs.setdefault(run_name, {"start": now, "cpu_start": cpu, "agent_steps": 0})
         run["agent_steps"] += agent_steps
         run["end"], run["cpu_end"] = now, cpu
@@ -84,9 +77,9 @@ def main() -> None:
         clock = RunClock()
         experiment = Experiment(cfg, Path(args.out or scratch), progress=clock)
         experiment.write_header()
-        start, cpu = time.monotonic(), cpu_seconds()
+        start, cpu = time.monotonic(), time.process_time()
         experiment.run()
-        wall, cpu = time.monotonic() - start, cpu_seconds() - cpu
+        wall, cpu = time.monotonic() - start, time.process_time() - cpu
     rows = run_rows(family, clock, experiment.plan, rates)
     for row in rows:
         print(json.dumps(row), flush=True)

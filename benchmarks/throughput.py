@@ -71,15 +71,6 @@ CASES: dict[str, tuple[int, ...]] = {
     "mario-qlambda-pts": (100,),
     "mushroomrl-mc2d": (1,),
 }
-RUN_CASES: dict[str, tuple[int, ...]] = {
-    "mc3d-sarsa-base": (100,), "mc3d-sarsa-ppr": (100,), "mc3d-sarsa-pts": (100,),
-    "cartpole-qlambda-angle": (100,), "heavy-cartpole-qlambda-base": (100,), "heavy-cartpole-qlambda-ppr": (100,),
-    "heavy-cartpole-qlambda-pts-ppr": (100,),
-    "mario-source-qlambda": (100,), "mario-qlambda-base": (100,), "mario-qlambda-ppr": (100,),
-    "mario-qlambda-pts-ppr": (100,),
-}
-"""The other runs of the paper plans (each phase and method of each family), measured for the estimate only
-(every case runs by default; the five above are the headline cases)."""
 SOURCE_EPISODES = 25
 """Source episodes learned before the timed transfer runs (the paper's first transfer point)."""
 SOURCE_BATCH = 100
@@ -127,6 +118,14 @@ def _skip(case: str, batch: int, why: str) -> dict:
 CASE_RUNS = {rate_case(family, phase, method): (FAMILIES[family], phase, method) for family in FAMILIES
              for phase, method in [("source", "base"), *(("target", m) for m in ("base", "ppr", "pts", "pts+ppr"))]}
 """Each case's config, phase and method."""
+RUN_CASES: dict[str, tuple[int, ...]] = {case: (100,) for case in CASE_RUNS if case not in CASES}
+"""The other runs of the paper plans (each phase and method of each family), measured at B = 100 for the estimate
+(every case runs by default; the five of :data:`CASES` are the headline cases)."""
+
+
+def is_mario(case: str) -> bool:
+    """Whether ``case`` runs ``configs/mario.yaml`` (random source tables; a build failure is a skip note)."""
+    return CASE_RUNS[case][0] == FAMILIES["mario"]
 
 
 OVERRIDES: list[str] = []
@@ -150,7 +149,7 @@ def table_bytes(case: str, batch: int, device: str) -> int:
 
 def source_table(case: str, batch: int, backend: str) -> torch.Tensor:
     """The source weights ``[B, A_src, F_src]`` of a transfer case: learned on the CPU (fused) or random (Mario)."""
-    if CASE_RUNS[case][0] == FAMILIES["mario"]:
+    if is_mario(case):
         n_states = case_config(case, 1).source.features.n_states
         return torch.rand((batch, MARIO_ACTIONS, n_states), dtype=torch.float64, generator=torch.Generator().manual_seed(0))
     learn_at = batch if backend == "fused" else min(batch, SOURCE_BATCH)
@@ -167,7 +166,7 @@ def build(case: str, batch: int, device: str = "cpu", backend: str = "fused"):
     try:
         return build_run(cfg, "target", method, source_table(case, batch, backend))
     except Exception as error:  # Mario not wired (yet): any failure to build is a skip note, never an error
-        if CASE_RUNS[case][0] != FAMILIES["mario"]:
+        if not is_mario(case):
             raise
         raise RuntimeError(f"{type(error).__name__}: {error}") from error
 
@@ -246,7 +245,7 @@ def run_one(case: str, batch: int, seconds: float, repeats: int, warmup: float, 
         try:
             run = build(case, batch, device, backend)
         except RuntimeError as error:
-            if CASE_RUNS[case][0] != FAMILIES["mario"]:
+            if not is_mario(case):
                 raise
             return _skip(case, batch, f"configs/mario.yaml cannot run yet ({error})")
         (rates, cpu_rates), path = measure(run, seconds, repeats, warmup), "torch" if isinstance(run, TorchRun) else "fused"
@@ -284,7 +283,7 @@ def paper_estimate(rows: list[dict]) -> dict:
     for r in sorted(rows, key=lambda r: abs(r["batch"] - 100), reverse=True):  # B = 100 wins where measured
         if r["agent_steps_per_s"]:
             rates[r["case"]] = r["agent_steps_per_s"]
-    parts, family_minutes, seconds, missing = {}, {}, 0.0, []
+    parts, family_minutes, missing = {}, {}, []
     for family, name in FAMILIES.items():
         cfg = load_config(CONFIGS / name, "paper")
         try:
@@ -298,8 +297,7 @@ def paper_estimate(rows: list[dict]) -> dict:
                 continue
             parts[f"{family}/{case}"] = {"agent_steps": steps, "rate": rates[case], "minutes": round(steps / rates[case] / 60, 2)}
             family_minutes[family] = family_minutes.get(family, 0.0) + steps / rates[case] / 60
-            seconds += steps / rates[case]
-    return {"estimate": "reproduce all --profile paper", "minutes": round(seconds / 60, 1),
+    return {"estimate": "reproduce all --profile paper", "minutes": round(sum(family_minutes.values()), 1),
             "families": {f: round(m, 1) for f, m in family_minutes.items()}, "parts": parts, "not_included": missing}
 
 

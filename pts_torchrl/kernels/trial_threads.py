@@ -19,10 +19,10 @@ _POOLS: dict[int, ThreadPoolExecutor] = {}
 def trial_ranges(batch: int, n_threads: int, active: np.ndarray | None = None) -> list[tuple[int, int]]:
     """``n = min(n_threads, batch)`` contiguous ranges covering ``0:batch`` whose counts of ``active`` trials
     (default: all) differ by at most one; fewer ranges when fewer trials are active (at least one range)."""
-    active = np.ones(batch, bool) if active is None else np.asarray(active, bool)
-    running = np.cumsum(active)
-    n = max(1, min(n_threads, int(running[-1]) if batch else 0))
-    quotas = np.linspace(0, running[-1] if batch else 0, n + 1).round().astype(int)[1:-1]
+    running = np.cumsum(np.ones(batch, bool) if active is None else np.asarray(active, bool))
+    total = int(running[-1]) if batch else 0
+    n = max(1, min(n_threads, total))
+    quotas = np.linspace(0, total, n + 1).round().astype(int)[1:-1]
     inner = np.searchsorted(running, quotas, side="left") + 1  # each range ends at the trial that fills its quota
     bounds = [0, *inner.tolist(), batch]
     return [(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:])]
