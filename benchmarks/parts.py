@@ -29,6 +29,7 @@ import numpy as np
 
 from pts_torchrl.facts.draw_slots import NEXT, U_ACTION, U_EXPLORE, U_TIE
 from pts_torchrl.kernels import AgentOptions, FusedAgent, make_tiles
+from pts_torchrl.kernels._jit import leaf
 from pts_torchrl.kernels.behaviour import epsilon_greedy, max_value
 from pts_torchrl.kernels.env_kernel import features, open_trial, reset, step
 from pts_torchrl.kernels.step import q_update
@@ -52,56 +53,82 @@ def _record(env, actions, xs):
                 reset(env, trial, b)
 
 
+# Each part's steps run in a leaf (compiled without reference counting, as the loop's ``agent._advance``), called
+# once per trial: a view made per step in a reference-counted function costs more than most parts themselves.
+
+@leaf
+def _env_trial(env, trial, b, actions):
+    for t in range(actions.shape[0]):
+        _, term = step(env, trial, actions[t])
+        if term:
+            reset(env, trial, b)
+
+
 @nb.njit
 def _env(env, actions):
     for b in range(actions.shape[0]):
-        trial = open_trial(env, b)
-        for t in range(actions.shape[1]):
-            _, term = step(env, trial, actions[b, t])
-            if term:
-                reset(env, trial, b)
+        _env_trial(env, open_trial(env, b), b, actions[b])
+
+
+@leaf
+def _tiles_trial(env, trial, xs):
+    for t in range(xs.shape[0]):
+        features(env, trial, xs[t])
 
 
 @nb.njit
 def _tiles(env, xs):
     for b in range(xs.shape[0]):
-        trial = open_trial(env, b)
-        for t in range(xs.shape[1]):
-            features(env, trial, xs[b, t])
+        _tiles_trial(env, open_trial(env, b), xs[b])
+
+
+@leaf
+def _reads_trial(trb, w, xs, q):
+    total = 0.0
+    for t in range(xs.shape[0]):
+        values(trb, w, 0, xs[t], trb.clock[NOW], q)
+        total += q[0]
+    return total
 
 
 @nb.njit
 def _reads(tr, theta, xs, q):
     total = 0.0
     for b in range(xs.shape[0]):
-        trb = trial_traces(tr, b)
-        for t in range(xs.shape[1]):
-            values(trb, theta[b], 0, xs[b, t], trb.clock[NOW], q)
-            total += q[0]
+        total += _reads_trial(trial_traces(tr, b), theta[b], xs[b], q)
+    return total
+
+
+@leaf
+def _choose_trial(draws, q, epsilon):
+    total = 0
+    for t in range(draws.shape[0]):
+        u = draws[t, NEXT]
+        q[0] = u[U_TIE]  # a different row each step, as the loop's
+        total += epsilon_greedy(q, epsilon, u[U_EXPLORE], u[U_ACTION], u[U_TIE])
     return total
 
 
 @nb.njit
 def _choose(draws, q, epsilon):
     total = 0
-    for t in range(draws.shape[0]):
-        for b in range(draws.shape[1]):
-            u = draws[t, b, NEXT]
-            q[0] = u[U_TIE]  # a different row each step, as the loop's
-            total += epsilon_greedy(q, epsilon, u[U_EXPLORE], u[U_ACTION], u[U_TIE])
+    for b in range(draws.shape[1]):
+        total += _choose_trial(draws[:, b], q, epsilon)
     return total
+
+
+@leaf
+def _updates_trial(trb, w, xs, actions, q, lp):
+    for t in range(xs.shape[0] - 1):
+        a_next = actions[t + 1]
+        q_update(w, w, trb, xs[t], actions[t], -1.0, 1.0, q, a_next, q[a_next] == max_value(q), False, False, lp)
 
 
 @nb.njit
 def _updates(tr, theta, xs, actions, q, lp):
     """``q`` stands for ``Q(x', .)`` (read in ``q_reads``): the update, its visit, append and end alone."""
     for b in range(xs.shape[0]):
-        trb = trial_traces(tr, b)
-        w = theta[b]
-        for t in range(xs.shape[1] - 1):
-            a_next = actions[b, t + 1]
-            q_update(w, w, trb, xs[b, t], actions[b, t], -1.0, 1.0, q, a_next, q[a_next] == max_value(q), False,
-                     False, lp)
+        _updates_trial(trial_traces(tr, b), theta[b], xs[b], actions[b], q, lp)
 
 
 def _best(fn, repeats: int) -> float:
