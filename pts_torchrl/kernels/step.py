@@ -7,7 +7,7 @@ applied replacing traces, or accumulating ones).
 """
 from __future__ import annotations
 
-from pts_torchrl.kernels._jit import leaf
+from pts_torchrl.kernels._jit import inlined_leaf, leaf
 from pts_torchrl.kernels.behaviour import linear_value, max_value
 from pts_torchrl.kernels.trace_kinds import NOW, append, begin, end, value, visit
 
@@ -47,7 +47,7 @@ def q_cut(done, greedy, lp):
     return (done and lp.episode_end == EPISODE_END_STANDARD) or not (lp.sarsa or greedy)
 
 
-@leaf
+@inlined_leaf
 def q_update(w, pw, tr, x, a, reward, discount, q_next, a_next, greedy, done, shared, lp):
     """Step 5: the Q(lambda) / SARSA(lambda) update on the lazily applied traces ``tr``.
 
@@ -97,7 +97,7 @@ def end_shaping(mode, episode_end, gamma, pot0, pot_end):
     return -pot_end
 
 
-@leaf
+@inlined_leaf
 def shape_and_update(w, pw, tr, ptr, x, a, x_next, a_next, r, cont, done, first, greedy, q_next, pot, pot_next, pot0,
                      mode, beta, lp):
     """Steps 4-5 for one trial: the shaping reward F, Phi's update, then Q's (docs/architecture.md, "Sparse traces").

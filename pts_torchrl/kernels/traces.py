@@ -118,7 +118,7 @@ def pending(tr, k, f, now_k, now, s_now):
     return window_sum(tr, k, tf, end, s)
 
 
-@leaf
+@inlined_leaf
 def values(tr, w, k, x, now_k, out):
     """``out[b] = sum_i (w[b, x_i] + pending if b is x_i's live action else w[b, x_i])``, left to right from 0."""
     now = tr.clock[NOW]
@@ -136,7 +136,7 @@ def values(tr, w, k, x, now_k, out):
                 out[b] += w[b, f]
 
 
-@leaf
+@inlined_leaf
 def value(tr, w, k, x, a, now_k):
     """``sum_i term(i, a)`` with the terms of :func:`values`."""
     now = tr.clock[NOW]
@@ -175,7 +175,7 @@ def flush(tr, w, w2, f, now_k, now, s_now):
     tr.vis_t[f] = -1
 
 
-@leaf
+@inlined_leaf
 def visit(tr, w, w2, x, a):
     """Replacing traces at ``(x, a)`` for step ``now``: per active feature (distinct), flush its old visit,
     then ``(vis_t, vis_a) = (now, a)`` and record it in the step's ring slot."""
@@ -202,7 +202,7 @@ def append(tr, k, c):
         tr.sums[k, now & mask] = tr.sums[k, (now - 1) & mask] + c * tr.powers[s]
 
 
-@leaf
+@inlined_leaf
 def end(tr, w, w2, cut):
     """End step ``now``: record a cut (Watkins 1989, episode end); flush the visits of step ``now - L + 1``
     (their last update, ``now_k = now + 1``) and clear their ring slot; ``now += 1``."""
