@@ -92,7 +92,7 @@ class Counters(NamedTuple):
     cursor: np.ndarray  # [B] int64
 
 
-@leaf
+@inlined_leaf
 def _selection(q, pot, obs, x, pw, tr, ptr, shaping, lp, src, w_src, sc, out):
     """Values the greedy choice uses: ``q``, or ``q + Phi(x, .)`` when corrected (dynamic or static PTS); a
     dynamic Phi is read through its traces (``tr``'s table 1 when shared, :func:`shares_phi_traces`, else ``ptr``)."""

@@ -17,12 +17,12 @@ from __future__ import annotations
 import math
 
 from pts_torchrl.kernels._dispatch import implements, protocol
-from pts_torchrl.kernels._jit import leaf
+from pts_torchrl.kernels._jit import inlined_leaf, leaf
 from pts_torchrl.kernels.sources import TabularSource, TiledSource, source_values
 from pts_torchrl.facts.draw_slots import U_ACTION, U_CHI, U_EXPLORE, U_REUSE, U_RHO, U_TIE
 
 
-@leaf
+@inlined_leaf
 def linear_value(w, x, a):
     """``sum_k w[a, x_k]``, summed in tiling order in float64."""
     acc = 0.0
@@ -31,7 +31,7 @@ def linear_value(w, x, a):
     return acc
 
 
-@leaf
+@inlined_leaf
 def max_value(q):
     m = q[0]
     for a in range(1, q.shape[0]):
@@ -40,7 +40,7 @@ def max_value(q):
     return m
 
 
-@leaf
+@inlined_leaf
 def greedy_tie(q, u_tie):
     """The ``floor(u_tie n_ties)``-th maximising action of ``q`` in index order."""
     m = max_value(q)
@@ -57,7 +57,7 @@ def greedy_tie(q, u_tie):
     return q.shape[0] - 1
 
 
-@leaf
+@inlined_leaf
 def epsilon_greedy(q, epsilon, u_explore, u_action, u_tie):
     if u_explore < epsilon:
         return min(int(math.floor(u_action * q.shape[0])), q.shape[0] - 1)
@@ -122,7 +122,7 @@ for _record in (TiledSource, TabularSource):
     implements(ppr_action, _record)(_one_source_ppr_action)
 
 
-@leaf
+@inlined_leaf
 def behave(q_sel, obs, u, epsilon, use_ppr, psi, src, w_src, sc):
     """Behaviour action: PPR with probability ``psi`` (``u_reuse < psi``), else epsilon-greedy on ``q_sel``."""
     if use_ppr and u[U_REUSE] < psi:

@@ -11,7 +11,7 @@ from typing import Literal, NamedTuple
 
 import numpy as np
 
-from pts_torchrl.kernels._jit import leaf
+from pts_torchrl.kernels._jit import inlined_leaf, leaf
 
 
 class TileParams(NamedTuple):
@@ -65,7 +65,7 @@ def make_tiles(
     return TileParams(int(n_tilings), int(n), lows, highs, float(n) / (highs - lows), offsets)
 
 
-@leaf
+@inlined_leaf
 def tile_features(tp, s, out):
     """Write the ``n_tilings`` active feature indices of state ``s`` (float64 ``[d]``) into ``out``.
 
